@@ -7,6 +7,7 @@ accelerations micro-g (1 ug = 9.80665e-6 m/s^2), momentum N m s, energy J.
 """
 from __future__ import annotations
 
+import weakref
 from typing import NamedTuple
 
 import numpy as np
@@ -81,32 +82,42 @@ def output_names(model: SystemModel) -> list[str]:
     return [o.name for o in output_specs(model)]
 
 
+def needs_dynamics(model: SystemModel) -> np.ndarray:
+    """Per output (in :func:`output_names` order): True where its value needs the
+    equations of motion (accelerations, point specific forces, momentum and
+    energies), False where the state alone gives it (angles, rates, modal
+    coordinates, tips, lengths, wheel speeds)."""
+    specs = output_specs(model)
+    dyn = np.zeros(len(specs), bool)
+    for i, o in enumerate(specs):
+        dyn[i] = (o.name.startswith("alpha_") or o.name[:2] == "H_" or o.name in _DYNAMIC_NAMES
+                  or any(o.name.startswith(f"{p}.acc") for p in model.probes))
+    return dyn
+
+
+_DYNAMIC_NAMES = frozenset({"H", "kinetic_energy", "elastic_energy", "gravity_energy", "energy"})
+
+
+def evaluate_state_outputs(model: SystemModel, t: float, x: np.ndarray, theta_dot: float) -> np.ndarray:
+    """The outputs the state alone gives, in :func:`output_names` order; NaN where
+    :func:`needs_dynamics` is True.  Bitwise the values :func:`evaluate_outputs` returns."""
+    specs_n = _n_outputs(model)
+    out = np.full(specs_n, np.nan)
+    idx = _state_index(model)
+    out[idx] = _state_part(model, t, x, theta_dot)
+    return out
+
+
 def evaluate_outputs(model: SystemModel, t: float, x: np.ndarray, inputs: Inputs,
                      theta_dot: float, n2: float) -> np.ndarray:
     """All outputs at one instant, in :func:`output_names` order."""
     lay = model.layout
     xdot, wdot, (kin, mt, A_c, oB, xO) = evaluate(model, t, x, inputs, theta_dot, n2)
-    q = x[lay.quaternion] / np.linalg.norm(x[lay.quaternion])
-    C = quat_to_dcm(q)
-    pitch, roll, yaw = dcm_to_euler(C)
     w = x[lay.omega]
-    w_BO = w - theta_dot * xO
-    try:
-        rates = np.linalg.solve(euler_rate_matrix(roll, yaw), w_BO)
-    except np.linalg.LinAlgError:       # roll = +-90 deg: Euler rates undefined
-        rates = np.full(3, np.nan)
     p = x[lay.p]
     pd = x[lay.p_dot]
     pdd = xdot[lay.p_dot]
-    out = [pitch, roll, yaw, *rates, *q, *w, *w_BO, *wdot, *(wdot / MICRO_G), *p, *pd]
-    out += [float(v @ p) for v in model.tips.values()]
-    if model.deploying:
-        from .eom import lengths_at
-
-        l_now = dict(zip([d.name for d in model.deploying], lengths_at(model, t)[0]))
-    else:
-        l_now = {}
-    out += [l_now.get(name, L) for name, L in model.member_lengths.items() if name != "Bc"]
+    dyn = [*wdot, *(wdot / MICRO_G)]
     G = n2 * (3.0 * np.outer(oB, oB) - np.eye(3)) if model.gravity else np.zeros((3, 3))
     for ps in model.probes.values():
         rho0, Phi, H = ps.rho0[0], ps.Phi[0], (ps.H[0] if ps.H is not None else None)
@@ -120,8 +131,61 @@ def evaluate_outputs(model: SystemModel, t: float, x: np.ndarray, inputs: Inputs
             b = (H @ pd) @ pd
         a_rel = Psi @ pdd + np.cross(wdot, rho) + b + 2 * np.cross(w, v) + np.cross(w, np.cross(w, rho))
         sf = a_rel + A_c - G @ (rho - mt.r_c)
-        out += [*(sf / MICRO_G), float(np.linalg.norm(sf) / MICRO_G)]
-    out += list(x[lay.wheels])
+        dyn += [*(sf / MICRO_G), float(np.linalg.norm(sf) / MICRO_G)]
     inv = invariants(model, t, x, n2 if model.gravity else 0.0, kin=kin, mt=mt)
-    out += [*inv.H_B, float(np.linalg.norm(inv.H_B)), inv.T, inv.U_el, inv.U_gg, inv.T + inv.U_el + inv.U_gg]
-    return np.array(out, dtype=float)
+    dyn += [*inv.H_B, float(np.linalg.norm(inv.H_B)), inv.T, inv.U_el, inv.U_gg, inv.T + inv.U_el + inv.U_gg]
+    out = np.empty(_n_outputs(model))
+    out[_state_index(model)] = _state_part(model, t, x, theta_dot)
+    out[_dyn_mask(model)] = dyn
+    return out
+
+
+def _state_part(model: SystemModel, t: float, x: np.ndarray, theta_dot: float) -> list:
+    """Values of the state-only outputs, in output order."""
+    lay = model.layout
+    q = x[lay.quaternion] / np.linalg.norm(x[lay.quaternion])
+    C = quat_to_dcm(q)
+    pitch, roll, yaw = dcm_to_euler(C)
+    w = x[lay.omega]
+    w_BO = w - theta_dot * C[0, :]           # row 0 of C_OB: the orbit normal x_O in B
+    try:
+        rates = np.linalg.solve(euler_rate_matrix(roll, yaw), w_BO)
+    except np.linalg.LinAlgError:       # roll = +-90 deg: Euler rates undefined
+        rates = np.full(3, np.nan)
+    p = x[lay.p]
+    out = [pitch, roll, yaw, *rates, *q, *w, *w_BO, *p, *x[lay.p_dot]]
+    out += [float(v @ p) for v in model.tips.values()]
+    if model.deploying:
+        from .eom import lengths_at
+
+        l_now = dict(zip([d.name for d in model.deploying], lengths_at(model, t)[0]))
+    else:
+        l_now = {}
+    out += [l_now.get(name, L) for name, L in model.member_lengths.items() if name != "Bc"]
+    out += list(x[lay.wheels])
+    return out
+
+
+def _n_outputs(model: SystemModel) -> int:
+    return _dyn_mask(model).size
+
+
+def _dyn_mask(model: SystemModel) -> np.ndarray:
+    return _masks(model)[0]
+
+
+def _state_index(model: SystemModel) -> np.ndarray:
+    return _masks(model)[1]
+
+
+_MASKS: dict = {}     # id(model) -> (weak reference, mask, state indices); models are frozen, not hashable
+
+
+def _masks(model: SystemModel):
+    hit = _MASKS.get(id(model))
+    if hit is None or hit[0]() is not model:
+        key = id(model)
+        mask = needs_dynamics(model)
+        hit = (weakref.ref(model, lambda _r: _MASKS.pop(key, None)), mask, np.flatnonzero(~mask))
+        _MASKS[key] = hit
+    return hit[1:]

@@ -144,13 +144,13 @@ def _branch_shapes(br: _Branch, xi: float, off: np.ndarray, n: int, stiffening: 
         phi, dphi = float(phi[0]), float(dphi[0])
         if kind in ("bending_y", "bending_z"):
             Psi[:, k] += sgn * d * phi
-            Th[:, k] += sgn * np.cross(br.e_b, d) * dphi / br.L
+            Th[:, k] += sgn * _cross(br.e_b, d) * dphi / br.L
             bend.append((k, kind, r, d, sgn))
         elif kind == "torsion":
             Th[:, k] += sgn * br.e_b * phi
         elif kind == "axial":
             Psi[:, k] += sgn * br.e_b * phi
-    Psi += np.cross(Th.T, off).T                       # rotation of the cross-section offset
+    Psi += _cross(Th.T, off).T                       # rotation of the cross-section offset
     if stiffening:
         # foreshortening -1/(2 L) int_0^xi (u')^2 along e_b  (same-direction pairs)
         for (k, kk, rk, dk, sk) in bend:
@@ -166,34 +166,34 @@ def _branch_shapes(br: _Branch, xi: float, off: np.ndarray, n: int, stiffening: 
                 H[:, k, l] += -sk * sl * dd * g / br.L * br.e_b
         # second-order rotation of the offset: 1/2 (Th_k x (Th_l x off) + Th_l x (Th_k x off))
         if np.any(off):
-            TxO = np.cross(Th.T, off)                  # (n, 3)
-            for k in range(n):
-                if not Th[:, k].any():
-                    continue
-                for l in range(n):
-                    if Th[:, l].any():
-                        H[:, k, l] += 0.5 * (np.cross(Th[:, k], TxO[l]) + np.cross(Th[:, l], TxO[k]))
+            TxO = _cross(Th.T, off)                    # (n, 3)
+            C = _cross(Th.T[:, None, :], TxO[None, :, :])          # (n, n, 3): Th_k x (Th_l x off)
+            H += 0.5 * (C + C.transpose(1, 0, 2)).transpose(2, 0, 1)
     return Psi, Th, H
 
 
 def _compose(T, Th, HT, x0, Psi_o, H_o, stiffening):
     """First- and second-order shapes of a point at x0 (from the frame root, B)
     given the frame's (T, Theta, H_T) and the point's own (Psi_o, H_o)."""
-    Phi = T + np.cross(Th.T, x0).T + Psi_o
+    ThT = Th.T                                          # (n, 3): Theta_k
+    ThxX = _cross(ThT, x0)                              # (n, 3): Theta_k x x0
+    Phi = T + ThxX.T + Psi_o
     if not stiffening:
         return Phi, None
-    n = T.shape[1]
     H = HT + H_o
-    active = [k for k in range(n) if Th[:, k].any()]
-    if active:
-        ThxX = {k: np.cross(Th[:, k], x0) for k in active}
-        for k in active:
-            for l in range(n):
-                H[:, k, l] += np.cross(Th[:, k], Psi_o[:, l])
-                H[:, l, k] += np.cross(Th[:, k], Psi_o[:, l])
-            for l in active:
-                H[:, k, l] += 0.5 * (np.cross(Th[:, k], ThxX[l]) + np.cross(Th[:, l], ThxX[k]))
+    if Th.any():
+        A = _cross(ThT[:, None, :], Psi_o.T[None, :, :])     # (n, n, 3): Theta_k x Psi_l
+        B = _cross(ThT[:, None, :], ThxX[None, :, :])        # (n, n, 3): Theta_k x (Theta_l x x0)
+        H += (A + A.transpose(1, 0, 2) + 0.5 * (B + B.transpose(1, 0, 2))).transpose(2, 0, 1)
     return Phi, H
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis, broadcasting: np.cross's arithmetic without its
+    per-call axis handling, which dominated the build's run time."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack(np.broadcast_arrays(a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
 
 
 @dataclass
