@@ -99,7 +99,7 @@ def cmd_run(args) -> int:
 
     sc = load_scenario(args.scenario)
     res = run_scenario(sc, args.out, fmu_dir=args.fmus, progress=_progress, rebuild=args.rebuild,
-                       stop_time=args.stop_time)
+                       stop_time=args.stop_time, plots=not args.no_plots)
     print(f"wrote {res.path} and summary.json: {res.verdict}" + (f" ({res.message})" if res.message else ""))
     return 0 if res.verdict in ("completed", "tumbled") else 1
 
@@ -137,6 +137,7 @@ def make_parser() -> argparse.ArgumentParser:
     rp.add_argument("--fmus", default="fmus", metavar="DIR", help="where FMUs are found and missing ones built")
     rp.add_argument("--rebuild", action="store_true", help="rebuild the built-in FMUs first")
     rp.add_argument("--stop-time", type=float, default=None, metavar="SECONDS", help="override (shortened runs)")
+    rp.add_argument("--no-plots", action="store_true", help="write results.csv and summary.json only (batches)")
     rp.set_defaults(func=cmd_run)
     __import__("flexfmu.fem.commands", fromlist=["add_modes_parser"]).add_modes_parser(sub)
     __import__("flexfmu.fmi.commands", fromlist=["register"]).register(sub)  # build, inspect, validate, fmu-env

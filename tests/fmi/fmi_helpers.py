@@ -1,34 +1,16 @@
 """Drive an FMU through fmpy's FMU2Slave API and capture its log messages."""
 from __future__ import annotations
 
-from ctypes import byref
-
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-from fmpy.fmi1 import calloc, free
+from fmpy.fmi2 import FMU2Slave
 
-try:
-    from fmpy.logging import addLoggerProxy
-except ImportError:  # pragma: no cover
-    addLoggerProxy = None
+from flexfmu.cosim.units import _log_callbacks
 
 
 def make_callbacks(messages: list):
-    """fmi2CallbackFunctions whose logger appends (status, category, message) to ``messages``."""
-
-    def logger(component, instance, status, category, message):
-        messages.append((int(status), (category or b"").decode("utf-8", "replace"),
-                         (message or b"").decode("utf-8", "replace")))
-
-    cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(logger)
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    if addLoggerProxy is not None:
-        addLoggerProxy(byref(cb))
-    cb._keep = logger  # keep the Python callable alive
-    return cb
+    """fmi2CallbackFunctions whose logger appends (status, category, message) to ``messages``
+    (the master's, which routes each instance's messages to its own list)."""
+    return _log_callbacks(messages, limit=None)
 
 
 class Runner:

@@ -47,13 +47,14 @@ def test_model_description_is_complete(fmus, name):
 @pytest.mark.parametrize("name", ["sfu", "pmc"])
 def test_spacecraft_outputs_are_the_kernel_outputs(fmus, name):
     md = read_model_description(str(fmus[name]))
-    specs = output_specs(build(load_spacecraft(name)))
+    model = build(load_spacecraft(name))
+    specs = output_specs(model)
     outs = [v for v in md.modelVariables if v.causality == "output"]
     assert [v.name for v in outs] == [s.name for s in specs]
     assert [v.unit for v in outs] == [None if s.unit == "1" else s.unit for s in specs]
     ins = {v.name for v in md.modelVariables if v.causality == "input"}
     assert ins == {"torque_dist_x", "torque_dist_y", "torque_dist_z", "torque_ctrl_x", "torque_ctrl_y",
-                   "torque_ctrl_z", "theta_dot", "mu_over_R3"}
+                   "torque_ctrl_z", "theta_dot", "mu_over_R3"} | {f"{c.name}.Q" for c in model.layout.coordinates}
     pars = {v.name: v for v in md.modelVariables if v.causality == "parameter"}
     for p in ("pitch0", "roll0", "yaw0", "pitch_rate0", "stiffening", "rtol", "tumble_limit"):
         assert p in pars
@@ -104,6 +105,20 @@ def test_module_and_class_names_are_unique(fmus):
     assert len({m for m, _ in seen}) == len({c for _, c in seen}) == len(fmus)
 
 
+# preamble of a fresh process: no flexfmu outside an FMU's resources, so an FMU runs on its own copy
+HIDE_FLEXFMU = textwrap.dedent("""
+    import sys, importlib.abc, os
+    class Hide(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path=None, target=None):
+            if name == "flexfmu" and not any("resources" in p and os.path.isfile(os.path.join(p, "flexfmu_manifest.json"))
+                                             for p in sys.path if os.path.isdir(p or ".")):
+                raise ModuleNotFoundError("hidden")
+            return None
+    sys.meta_path.insert(0, Hide())
+    sys.path[:] = [p for p in sys.path if not p.rstrip("/").endswith("src")]
+""")
+
+
 def test_fmu_carries_flexfmu_and_runs_without_it(fmus, tmp_path):
     """In a fresh process where the installed flexfmu and numba are hidden, the FMU runs on its own copy."""
     with zipfile.ZipFile(fmus["sfu"]) as z:
@@ -111,18 +126,7 @@ def test_fmu_carries_flexfmu_and_runs_without_it(fmus, tmp_path):
         manifest = json.loads(z.read("resources/flexfmu_manifest.json"))
     assert "resources/flexfmu/dynamics/eom.py" in names and "resources/spacecraft.toml" in names
     assert all(f"resources/flexfmu/{k}" in names for k in manifest)
-    script = textwrap.dedent(f"""
-        import sys, importlib.abc
-        sys.modules["numba"] = None                     # numpy + scipy only
-        class Hide(importlib.abc.MetaPathFinder):       # no flexfmu outside an FMU's resources
-            def find_spec(self, name, path=None, target=None):
-                if name == "flexfmu" and not any("resources" in p and "flexfmu_manifest.json"
-                                                 in __import__("os").listdir(p or ".")
-                                                 for p in sys.path if __import__("os").path.isdir(p or ".")):
-                    raise ModuleNotFoundError("hidden")
-                return None
-        sys.meta_path.insert(0, Hide())
-        sys.path[:] = [p for p in sys.path if not p.rstrip("/").endswith("src")]
+    script = HIDE_FLEXFMU + 'sys.modules["numba"] = None                     # numpy + scipy only\n' + textwrap.dedent(f"""
         from fmpy import simulate_fmu
         r = simulate_fmu({str(fmus["sfu"])!r}, stop_time=3.0, step_size=1.0, output_interval=1.0,
                          start_values={{"pitch0": 0.01}}, output=["pitch"])
@@ -137,3 +141,40 @@ def test_fmu_carries_flexfmu_and_runs_without_it(fmus, tmp_path):
     lines = dict(line.split(" ", 1) for line in p.stdout.splitlines() if line.startswith(("FLEXFMU", "PITCH")))
     assert "/resources/flexfmu/" in lines["FLEXFMU"]
     assert abs(float(lines["PITCH"]) - 0.01) < 1e-4
+
+
+def test_embedded_copy_compiles_its_numba_kernels_once_per_content(fmus, tmp_path):
+    """Importers extract an FMU into a new directory on every run; the compiled kernels of
+    its flexfmu copy are cached by content (a user cache directory), so the second run in a
+    new process and a new extraction directory loads them instead of compiling again."""
+    pytest.importorskip("numba")
+    script = HIDE_FLEXFMU + textwrap.dedent(f"""
+        from fmpy import simulate_fmu
+        r = simulate_fmu({str(fmus["sfu"])!r}, stop_time=2.0, step_size=1.0, output_interval=1.0,
+                         start_values={{"pitch0": 0.01}}, output=["pitch"])
+        import flexfmu.dynamics.jit as jit
+        print("FLEXFMU", flexfmu.__file__ if (flexfmu := sys.modules["flexfmu"]) else "")
+        print("JIT", jit.AVAILABLE)
+        print("PITCH", repr(float(r["pitch"][-1])))
+    """)
+    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path / "cache"))
+    env.pop("FLEXFMU_NUMBA", None)
+    env.pop("NUMBA_CACHE_DIR", None)
+
+    def run():
+        p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env,
+                           cwd=tmp_path)
+        assert p.returncode == 0, p.stderr[-3000:]
+        return dict(line.split(" ", 1) for line in p.stdout.splitlines() if line.startswith(("FLEXFMU", "JIT", "PITCH")))
+
+    def cache_files():
+        return {f: f.stat().st_mtime_ns for f in (tmp_path / "cache").rglob("*") if f.is_file()}
+
+    first = run()
+    assert "/resources/flexfmu/" in first["FLEXFMU"] and first["JIT"] == "True"
+    files = cache_files()
+    assert any(f.suffix == ".nbc" for f in files) and all("flexfmu/numba" in f.as_posix() for f in files)
+    second = run()
+    assert second["FLEXFMU"] != first["FLEXFMU"]          # another extraction directory
+    assert cache_files() == files                          # nothing compiled or written again
+    assert second["PITCH"] == first["PITCH"]

@@ -78,12 +78,14 @@ def test_set_point_is_tracked(fmus):
 def test_bad_controller_parameter(fmus):
     c = Runner(fmus["controller"])
     try:
-        c.init(law=7)
+        with pytest.raises(FMICallException) as e:
+            c.init(law=7)
+        assert e.value.status == 3                              # fmi2Error from exitInitialization
         assert any(s == 3 and "law" in m for s, _, m in c.messages)
         with pytest.raises(FMICallException):
             c.step(1.0)
     finally:
-        c.close()
+        c.close(terminate=False)
 
 
 def test_nan_measurement_is_an_error_not_a_crash(fmus):
@@ -91,7 +93,9 @@ def test_nan_measurement_is_an_error_not_a_crash(fmus):
     try:
         c.init(law=1)
         c.set(pitch=float("nan"))
-        assert c.get("torque_x") == [0.0]               # held, and the failure logged
+        with pytest.raises(FMICallException) as e:      # the control law refuses: fmi2Error
+            c.get("torque_x")
+        assert e.value.status == 3
         assert any("non-finite input pitch" in m for _, _, m in c.messages)
         with pytest.raises(FMICallException):
             c.step(1.0)

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
+from fmpy.fmi1 import FMICallException
 
 DEPLOYED = {"B1.deploy_enabled": False, "B2.deploy_enabled": False, "B1.deploy_from": 9.7,
             "B2.deploy_from": 9.7, "B1.deploy_to": 9.7, "B2.deploy_to": 9.7}
@@ -28,9 +29,12 @@ def test_linear_equations_match_the_nonlinear_ones_at_small_amplitude(fmu_dir):
 
 
 def test_linear_needs_fixed_lengths(fmu_dir):
-    r = simulate_fmu(str(fmu_dir / "sfu.fmu"), stop_time=5.0, step_size=1.0, start_values={"linear": True},
-                     output=["pitch"])
-    assert r["time"][-1] < 5.0               # every doStep is refused (logged: linear needs fixed lengths)
+    logged = []
+    with pytest.raises(FMICallException) as e:          # fmi2Error from exitInitialization
+        simulate_fmu(str(fmu_dir / "sfu.fmu"), stop_time=5.0, step_size=1.0, start_values={"linear": True},
+                     output=["pitch"], logger=lambda c, i, s, cat, m: logged.append((s, m.decode())))
+    assert e.value.status == 3
+    assert any(s == 3 and "linear = true needs fixed lengths" in m for s, m in logged)
 
 
 def test_damping_ratio_parameter_damps_the_pedals(fmu_dir):

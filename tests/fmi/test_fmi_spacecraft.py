@@ -159,7 +159,7 @@ def test_state_includes_inputs_and_tunable_parameters(fmus):
         r.close()
 
 
-def test_nan_input_discards_with_a_message_and_the_fmu_recovers(fmus):
+def test_nan_input_is_an_fmi2error_with_a_message_and_the_fmu_recovers(fmus):
     r = Runner(fmus["sfu"])
     try:
         r.init()
@@ -167,7 +167,7 @@ def test_nan_input_discards_with_a_message_and_the_fmu_recovers(fmus):
         r.set(torque_dist_y=math.nan)
         with pytest.raises(FMICallException) as e:
             r.step(1.0)
-        assert e.value.status == 2  # fmi2Discard
+        assert e.value.status == 3  # fmi2Error (the status shim: logged at fmi2Error)
         assert any(s == 3 and "non-finite input torque_dist_y" in m and "t = 1" in m for s, _, m in r.messages)
         r.t = 1.0
         r.set(torque_dist_y=0.0)
@@ -182,49 +182,57 @@ def test_nan_input_discards_with_a_message_and_the_fmu_recovers(fmus):
     ("rtol", -1.0, ["rtol"]),
     ("pitch0", math.inf, ["pitch0"]),
 ])
-def test_bad_parameter_is_an_error_with_a_message(fmus, param, value, words):
-    """The error is logged (fmi2Error) by fmi2ExitInitializationMode, and doStep then returns
-    fmi2Discard, so fmpy raises; no Python exception reaches pythonfmu (whose exception path
+def test_bad_parameter_is_an_fmi2error_at_exit_initialization_with_a_message(fmus, param, value, words):
+    """fmi2ExitInitializationMode logs the error and returns fmi2Error (the status shim), doStep
+    then refuses with fmi2Error; no Python exception reaches pythonfmu (whose exception path
     frees the instance twice and crashes the process later)."""
     r = Runner(fmus["sfu"])
     try:
-        r.init(**{param: value})
+        with pytest.raises(FMICallException) as e:
+            r.init(**{param: value})
+        assert e.value.status == 3 and "fmi2ExitInitializationMode" in str(e.value)
         errors = [m for s, _, m in r.messages if s == 3]
         assert errors and "initialization failed" in errors[0] and all(w in errors[0] for w in words), errors
         with pytest.raises(FMICallException) as e:
             r.step(1.0)
-        assert e.value.status == 2
+        assert e.value.status == 3
         assert "refused" in r.messages[-1][2]
     finally:
-        r.close()
-    # fmpy.simulate_fmu treats fmi2Discard as an early end (it asks fmi2GetBooleanStatus(fmi2Terminated))
-    res = simulate_fmu(str(fmus["sfu"]), stop_time=2.0, step_size=1.0, start_values={param: value},
-                       output=["pitch"])
-    assert res["time"][-1] < 2.0
+        r.close(terminate=False)
+    # fmpy.simulate_fmu raises too, with the message in its log
+    logged = []
+    with pytest.raises(FMICallException) as e:
+        simulate_fmu(str(fmus["sfu"]), stop_time=2.0, step_size=1.0, start_values={param: value}, output=["pitch"],
+                     logger=lambda c, i, s, cat, m: logged.append((s, m.decode())))
+    assert e.value.status == 3 and any(s == 3 and "initialization failed" in m for s, m in logged)
     assert run_steps(fmus["sfu"], [1.0], ["pitch"])[1].shape == (2, 1)   # the process lives on
 
 
-def test_corrupt_serialized_state_is_an_error_not_a_crash(fmus):
+def test_corrupt_serialized_state_is_an_fmi2error_not_a_crash(fmus):
     r = Runner(fmus["sfu"])
     try:
         r.init()
         state = r.fmu.deSerializeFMUstate(b"not a state")
-        r.fmu.setFMUstate(state)
-        assert any("invalid FMU state" in m for _, _, m in r.messages)
-        with pytest.raises(FMICallException):
+        with pytest.raises(FMICallException) as e:
+            r.fmu.setFMUstate(state)
+        assert e.value.status == 3
+        assert any(s == 3 and "invalid FMU state" in m for s, _, m in r.messages)
+        with pytest.raises(FMICallException) as e:
             r.step(1.0)
+        assert e.value.status == 3
         r.fmu.freeFMUstate(state)
     finally:
         r.close()
 
 
-def test_tumble_limit_discards(fmus):
+def test_tumble_limit_is_an_fmi2discard(fmus):
     r = Runner(fmus["sfu"])
     try:
         r.init(pitch0=0.01, tumble_limit=0.005)
-        with pytest.raises(FMICallException):
+        with pytest.raises(FMICallException) as e:
             r.step(1.0)
-        assert any("tumbling" in m and "pitch" in m and "t = 1" in m for _, _, m in r.messages)
+        assert e.value.status == 2  # fmi2Discard
+        assert any(s == 2 and "tumbling" in m and "pitch" in m and "t = 1" in m for s, _, m in r.messages)
     finally:
         r.close()
 

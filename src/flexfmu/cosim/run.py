@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import sys
 import time as _time
 from dataclasses import dataclass
 from pathlib import Path
@@ -55,23 +56,39 @@ def resolve_fmu(source: str, scenario_dir: Path, fmu_dir: Path, rebuild: bool = 
         return p
     from ..fmi import build as fb
 
+    from ..config import builtin_path
+
     if source == "orbit":
         target = fmu_dir / "orbit.fmu"
-        return target if target.is_file() and not rebuild else fb.build_orbit_fmu(fmu_dir)
+        return target if _reusable(target, rebuild) else fb.build_orbit_fmu(fmu_dir)
     if source == "controller":
-        if not hasattr(fb, "build_controller_fmu"):
-            raise ConfigError(Problem("fmus", "the controller FMU is not available in this version"))
         target = fmu_dir / "controller.fmu"
-        return target if target.is_file() and not rebuild else fb.build_controller_fmu(fmu_dir)
+        sfu_text = builtin_path("sfu").read_text(encoding="utf-8")
+        return target if _reusable(target, rebuild, sfu_text) else fb.build_controller_fmu(fmu_dir)
     if source in builtin_names():
         target = fmu_dir / f"{source}.fmu"
-        return target if target.is_file() and not rebuild else fb.build_spacecraft_fmu(source, fmu_dir)
+        text = builtin_path(source).read_text(encoding="utf-8")
+        return target if _reusable(target, rebuild, text) else fb.build_spacecraft_fmu(source, fmu_dir)
     p = Path(source)
     p = p if p.is_absolute() else scenario_dir / p
     if p.suffix == ".toml" and p.is_file():
         return fb.build_spacecraft_fmu(p, fmu_dir)
     raise ConfigError(Problem("fmus", f"{source!r} is neither a built-in FMU ({builtin_names() + list(BUILTIN_NON_SPACECRAFT)}) "
                                       "nor an existing .fmu or spacecraft .toml file"))
+
+
+def _reusable(target: Path, rebuild: bool, toml_text: Optional[str] = None) -> bool:
+    """An existing FMU is reused unless asked to rebuild or built from other flexfmu
+    sources (or another description): a stale FMU would run old physics silently."""
+    from ..fmi.build import fmu_is_current
+
+    if rebuild or not target.is_file():
+        return False
+    if fmu_is_current(target, toml_text):
+        return True
+    print(f"flexfmu: rebuilding {target} (built from other flexfmu sources or another description)",
+          file=sys.stderr)
+    return False
 
 
 def _variant(source: str, scenario_dir: Path, fmu_dir: Path, rebuild: bool, overrides: dict) -> Path:
@@ -87,9 +104,9 @@ def _variant(source: str, scenario_dir: Path, fmu_dir: Path, rebuild: bool, over
     digest = hashlib.sha1(repr(sorted((k, repr(v)) for k, v in overrides.items())).encode()).hexdigest()[:8]
     name = f"{Path(source).stem}_{digest}"
     target = fmu_dir / f"{name}.fmu"
-    if target.is_file() and not rebuild:
-        return target
     text = variant_toml(base, overrides, name)
+    if _reusable(target, rebuild):
+        return target
     vdir = fmu_dir / "variants"
     vdir.mkdir(parents=True, exist_ok=True)
     (vdir / f"{name}.toml").write_text(text)
@@ -113,8 +130,9 @@ def orbit_period_of(scenario: Scenario) -> Optional[float]:
 
 
 def run_scenario(scenario: Scenario, out_dir, fmu_dir="fmus", progress: Optional[Callable[[float], None]] = None,
-                 rebuild: bool = False, stop_time: Optional[float] = None) -> RunSummary:
-    """Run ``scenario``; ``stop_time`` [s] overrides the scenario's (shortened runs)."""
+                 rebuild: bool = False, stop_time: Optional[float] = None, plots: bool = True) -> RunSummary:
+    """Run ``scenario``; ``stop_time`` [s] overrides the scenario's (shortened runs);
+    ``plots=False`` writes results and summary only (batches)."""
     out_dir = Path(out_dir)
     fmu_dir = Path(fmu_dir)
     problems: list[Problem] = []
@@ -167,10 +185,11 @@ def run_scenario(scenario: Scenario, out_dir, fmu_dir="fmus", progress: Optional
     master.run(progress)
     wall = _time.perf_counter() - wall0
     master.terminate()
-    return _write(scenario, master, out_dir, period, wall)
+    return _write(scenario, master, out_dir, period, wall, plots)
 
 
-def _write(scenario: Scenario, master, out_dir: Path, period: Optional[float], wall: float) -> RunSummary:
+def _write(scenario: Scenario, master, out_dir: Path, period: Optional[float], wall: float,
+           plots: bool = True) -> RunSummary:
     out_dir.mkdir(parents=True, exist_ok=True)
     t, Y = master.recording.arrays()
     names = master.recording.names
@@ -195,7 +214,7 @@ def _write(scenario: Scenario, master, out_dir: Path, period: Optional[float], w
         "wall_time_s": round(wall, 3), "orbit_period_s": period, "outputs": outputs,
     }
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
-    if t.size:
+    if t.size and plots:
         try:
             plot_run(t, names, Y, out_dir, scenario.name, period)
         except Exception as e:                 # plots never cost the results

@@ -6,6 +6,7 @@ unit is created, never hard-coded.
 """
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
@@ -61,30 +62,51 @@ class Unit:
         return [v.name for v in self.variables.values() if v.causality == "output"]
 
 
-def _log_callbacks(messages: list):
-    """fmi2CallbackFunctions whose logger keeps (status, category, message)."""
-    from ctypes import byref
+_SINKS: dict = {}            # componentEnvironment key -> (message list, limit) of one instance
+_KEYS = itertools.count(1)
+_LOGGER = None               # the one ctypes logger of the process (see _log_callbacks)
+
+
+def _dispatch(env, instance, status, category, message):
+    sink = _SINKS.get(env or 0)
+    if sink is not None:
+        sink[0].append((int(status), (category or b"").decode("utf-8", "replace"),
+                        (message or b"").decode("utf-8", "replace")))
+        if sink[1] is not None:
+            del sink[0][:-sink[1]]
+
+
+def _log_callbacks(messages: list, limit: Optional[int] = 50):
+    """fmi2CallbackFunctions whose logger appends (status, category, message) to
+    ``messages`` (the last ``limit``).
+
+    fmpy's ``addLoggerProxy`` formats the variadic messages in C but keeps a single,
+    process-wide Python logger: every instance gets the same module-level callback
+    (never freed, so the proxy cannot dangle) and its own ``componentEnvironment``
+    key, by which the callback finds the instance's message list."""
+    global _LOGGER
+    from ctypes import byref, c_void_p
 
     from fmpy.fmi1 import calloc, free
     from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
                            fmi2CallbackLoggerTYPE)
 
-    def logger(component, instance, status, category, message):
-        messages.append((int(status), (category or b"").decode("utf-8", "replace"),
-                         (message or b"").decode("utf-8", "replace")))
-        del messages[:-50]
-
+    if _LOGGER is None:
+        _LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+    key = next(_KEYS)
+    _SINKS[key] = (messages, limit)
     cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.logger = _LOGGER
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    cb.componentEnvironment = c_void_p(key)
     try:
         from fmpy.logging import addLoggerProxy
 
         addLoggerProxy(byref(cb))          # formats variadic messages
     except ImportError:  # pragma: no cover
         pass
-    cb._keep = logger
+    cb._sink_key = key
     return cb
 
 
@@ -191,6 +213,7 @@ class FMUUnit(Unit):
             self._fmu.terminate()
         finally:
             self._fmu.freeInstance()
+            _SINKS.pop(getattr(self._callbacks, "_sink_key", None), None)
 
 
 def _num(s):

@@ -23,7 +23,53 @@ except ImportError:  # pragma: no cover
     AVAILABLE = False
 
 
+def _fmu_cache_dir(py_file: str):
+    """Where compiled kernels of an FMU's embedded flexfmu copy are cached: a user
+    cache directory named by the content of the package (``flexfmu_manifest.json``
+    beside it), not by the extraction directory.  None outside an FMU."""
+    import hashlib
+
+    pkg = os.path.dirname(os.path.dirname(os.path.abspath(py_file)))        # .../resources/flexfmu
+    manifest = os.path.join(os.path.dirname(pkg), "flexfmu_manifest.json")
+    if not os.path.isfile(manifest):
+        return None
+    with open(manifest, "rb") as f:
+        digest = hashlib.sha256(f.read()).hexdigest()[:20]
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "flexfmu", "numba", digest)
+
+
+def _install_fmu_cache_locator() -> None:
+    """numba caches next to the source by default; an FMU is extracted into a new
+    directory by every importer run, so its kernels would be compiled again (~10 s)
+    each time.  This locator keys the cache by content instead.  numba's source
+    stamp is already a content hash, so a stale entry is never used.  Any failure
+    leaves numba's own locators in charge."""
+    try:
+        from numba.core import caching
+
+        class FMUCacheLocator(caching.InTreeCacheLocator):
+            def __init__(self, py_func, py_file):
+                super().__init__(py_func, py_file)
+                self._cache_path = _fmu_cache_dir(py_file)
+
+            @classmethod
+            def from_function(cls, py_func, py_file):
+                if not os.path.exists(py_file) or _fmu_cache_dir(py_file) is None:
+                    return None
+                return super().from_function(py_func, py_file)
+
+        impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl     # private; renamed in numba 0.6x
+        classes = impl._locator_classes
+        if not any(c.__name__ == "FMUCacheLocator" for c in classes):
+            classes.insert(0, FMUCacheLocator)
+    except Exception:  # noqa: BLE001 - private numba API: fall back to its own caching
+        pass
+
+
 if AVAILABLE:
+    if _fmu_cache_dir(__file__) is not None:
+        _install_fmu_cache_locator()
 
     @numba.njit(cache=True)
     def _zero_sums(n):

@@ -10,8 +10,11 @@ Steps per FMU:
    binary finds the class with the regex ``^class (\\w+)\\(\\s*Fmi2Slave\\s*\\)\\s*:``
    and imports the module by name, so distinct names let different FMUs share
    one Python process), ``spacecraft.toml`` and a copy of the ``flexfmu``
-   package (the FMU runs with numpy + scipy only);
-2. ``pythonfmu.builder.FmuBuilder.build_FMU`` (zip, binaries, resources);
+   package (the FMU runs with numpy + scipy only), and ``flexfmu_build.json``
+   (the sources' fingerprint: ``flexfmu run`` rebuilds FMUs of other sources);
+2. ``pythonfmu.builder.FmuBuilder.build_FMU`` (zip, binaries, resources), then
+   the status shim (:mod:`flexfmu.fmi.shim`) as the linux64 library, so that a
+   logged fmi2Error or fmi2Discard is the status the call returns;
 3. rewrite ``modelDescription.xml``: causality/variability/initial valid for
    every variable, descriptions, SI ``<UnitDefinitions>`` (rad with a ``deg``
    display unit), ``<DefaultExperiment>``, ``<ModelStructure>`` with
@@ -53,6 +56,7 @@ UNITS = {
     "s": ({"s": 1}, 1.0, [("min", 1.0 / 60.0)]),
     "1/s2": ({"s": -2}, 1.0, []),
     "m3/s2": ({"m": 3, "s": -2}, 1.0, []),
+    "N": ({"kg": 1, "m": 1, "s": -2}, 1.0, []),
     "N.m": ({"kg": 1, "m": 2, "s": -2}, 1.0, []),
     "N.m.s": ({"kg": 1, "m": 2, "s": -1}, 1.0, []),
     "J": ({"kg": 1, "m": 2, "s": -2}, 1.0, []),
@@ -195,7 +199,47 @@ def _stage(tmp: Path, kind: str, module: str, cls: str, toml_text: Optional[str]
     manifest = {p.relative_to(pkg).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
                 for p in sorted(pkg.rglob("*")) if p.is_file()}
     (stage / "flexfmu_manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=True), encoding="utf-8")
+    info = {"kind": kind, "fingerprint": source_fingerprint(kind, toml_text)}
+    (stage / BUILD_INFO).write_text(json.dumps(info, indent=1, sort_keys=True), encoding="utf-8")
     return script
+
+
+BUILD_INFO = "flexfmu_build.json"       # in resources/: what the FMU was built from
+
+
+def source_fingerprint(kind: str, toml_text: Optional[str]) -> str:
+    """sha256 of everything an FMU of ``kind`` is built from: the spacecraft TOML, the
+    embedded package, the slave template and the builder (fmi/), and pythonfmu's version."""
+    from pythonfmu import __version__ as pfmu_version
+
+    h = hashlib.sha256(f"{kind}\0{pfmu_version}\0".encode())
+    h.update((toml_text or "").encode() + b"\0")
+    files = set()
+    for item in EMBEDDED + ("fmi",):
+        p = PACKAGE_DIR / item
+        files |= {f for f in p.rglob("*") if f.is_file()} if p.is_dir() else {p}
+    for f in sorted(files):
+        if "__pycache__" in f.parts or f.suffix in (".pyc", ".nbi", ".nbc"):
+            continue
+        h.update(f.relative_to(PACKAGE_DIR).as_posix().encode() + b"\0" + hashlib.sha256(f.read_bytes()).digest())
+    return h.hexdigest()
+
+
+def fmu_is_current(path: Union[str, Path], toml_text: Optional[str] = None) -> bool:
+    """Whether the FMU at ``path`` was built by this flexfmu's sources (and, given
+    ``toml_text``, from that spacecraft description).  False for FMUs of other
+    flexfmu sources, without build information, or unreadable."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            info = json.loads(z.read(f"resources/{BUILD_INFO}"))
+            names = set(z.namelist())
+            embedded = (z.read("resources/spacecraft.toml").decode("utf-8")
+                        if "resources/spacecraft.toml" in names else None)
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        return False
+    if toml_text is not None and embedded != toml_text:
+        return False
+    return info.get("fingerprint") == source_fingerprint(str(info.get("kind")), embedded)
 
 
 def _load_slave(script: Path, cls: str, resources: Path):
@@ -235,6 +279,8 @@ def _build(kind: str, module: str, out: Path, fmu_name: str, toml_text: Optional
     from pythonfmu import __version__ as pfmu_version
     from pythonfmu.builder import FmuBuilder
 
+    from .shim import install_status_shim
+
     try:
         from importlib.metadata import version
         ff_version = version("flexfmu")
@@ -247,7 +293,7 @@ def _build(kind: str, module: str, out: Path, fmu_name: str, toml_text: Optional
     with tempfile.TemporaryDirectory(prefix="flexfmu_build_") as td:
         tmp = Path(td)
         script = _stage(tmp, kind, module, cls, toml_text)
-        project = [script.parent / "flexfmu", script.parent / "flexfmu_manifest.json"] + ([script.parent / "spacecraft.toml"] if toml_text is not None else [])
+        project = [script.parent / "flexfmu", script.parent / "flexfmu_manifest.json", script.parent / BUILD_INFO] + ([script.parent / "spacecraft.toml"] if toml_text is not None else [])
         try:
             raw = FmuBuilder.build_FMU(script, dest=tmp / "raw", project_files=project,
                                        canGetAndSetFMUstate=True, canSerializeFMUstate=True)
@@ -267,6 +313,8 @@ def _build(kind: str, module: str, out: Path, fmu_name: str, toml_text: Optional
         model_identifier = old.find("CoSimulation").get("modelIdentifier")
         if model_identifier != cls:
             raise RuntimeError(f"pythonfmu named the model {model_identifier!r}, expected {cls!r}")
+        # the status shim (flexfmu/fmi/shim.py) becomes the linux64 library, before the GUID is hashed
+        raw = install_status_shim(raw, tmp / "shimmed.fmu", model_identifier)
         guid = _content_guid(raw, variables)
         md = model_description_xml(
             model_name=model_name, model_identifier=model_identifier, guid=guid, description=description,

@@ -15,17 +15,19 @@ different spacecraft load into one process; the FMU also carries a copy of
 the ``flexfmu`` package in ``resources/``.
 
 Variables (see ``docs/fmus.md``): inputs ``torque_dist_x/y/z``,
-``torque_ctrl_x/y/z`` [N.m], ``theta_dot`` [rad/s], ``mu_over_R3`` [1/s2];
+``torque_ctrl_x/y/z`` [N.m], ``theta_dot`` [rad/s], ``mu_over_R3`` [1/s2],
+``<coordinate>.Q`` generalized forces [N or N.m], ``<wheel>.torque`` [N.m];
 parameters ``pitch0`` ... ``yaw_rate0``, ``<tip>0`` per tip deflection output,
 ``<m>.deploy_*`` per deploying member, ``stiffening``, ``rtol``,
 ``tumble_limit``; outputs: every :func:`flexfmu.dynamics.outputs.output_specs` name.
 
-Failures (non-finite input, integrator failure, libration beyond
-``tumble_limit``) are logged with the time and make ``do_step`` return False
-(fmi2Discard).  A bad parameter is logged (status fmi2Error, naming it) by
-``fmi2ExitInitializationMode``, and every ``doStep`` then returns fmi2Discard:
-no Python exception is ever let through to pythonfmu, whose 0.7 exception path
-releases the Python objects of the instance twice and crashes the host later.
+Failures are logged with what and the time, at the status the call returns
+through the status shim (``docs/fmu-status.md``): a bad parameter at
+``fmi2ExitInitializationMode`` and a non-finite input at ``fmi2DoStep`` are
+fmi2Error; an integrator failure or libration beyond ``tumble_limit`` is
+fmi2Discard.  No Python exception is ever let through to pythonfmu, whose 0.7
+exception path releases the Python objects of the instance twice and crashes
+the host later.
 """
 from __future__ import annotations
 
@@ -53,7 +55,7 @@ from flexfmu.config import loads_spacecraft  # noqa: E402
 from flexfmu.dynamics.attitude import dcm_to_euler, quat_to_dcm  # noqa: E402
 from flexfmu.dynamics.eom import Inputs, derivative, lengths_at  # noqa: E402
 from flexfmu.dynamics.invariants import velocity_jump  # noqa: E402
-from flexfmu.dynamics.outputs import evaluate_outputs, output_specs  # noqa: E402
+from flexfmu.dynamics.outputs import evaluate_outputs, evaluate_state_outputs, needs_dynamics, output_specs  # noqa: E402
 from flexfmu.dynamics.structure import build  # noqa: E402
 from flexfmu.simulate import absolute_tolerances, deployment_breakpoints, initial_state  # noqa: E402
 
@@ -78,7 +80,21 @@ _DEPLOY = (("deploy_start", "start", "s", "start time of the length change"),
            ("deploy_to", "to", "m", "length after the change"),
            ("deploy_acceleration", "acceleration", "m/s2",
             "acceleration of a trapezoidal velocity profile; 0 = constant velocity"))
-_STATE_KEYS = ("_t", "_t0", "_x", "_y", "_u", "_p", "_initialized", "_init_error", "_n_steps", "_n_rhs", "_h", "_u_out")
+_STATE_KEYS = ("_t", "_t0", "_x", "_y", "_u", "_p", "_initialized", "_init_error", "_n_steps", "_n_rhs", "_h", "_u_out", "_y_full")
+
+
+def _model_inputs(model) -> tuple:
+    """Inputs that depend on the configuration: a generalized force per coordinate
+    (``<coordinate>.Q``; N, or N.m for rotations) and a motor torque per torque-mode wheel."""
+    out = []
+    for c in model.layout.coordinates:
+        unit = "N.m" if c.kind in ("torsion", "hinge") else "N"
+        out.append((f"{c.name}.Q", unit, f"generalized force on coordinate {c.name} ({c.kind} of {c.member}): "
+                                         "actuators, thermal or other loads on the structure"))
+    for w, torque_mode in zip(model.layout.wheel_names, model.wheel_torque_mode):
+        if torque_mode:
+            out.append((f"{w}.torque", "N.m", f"motor torque of wheel {w} about its axis (reaction on the body)"))
+    return tuple(out)
 
 
 class _OrbitAtStart:
@@ -126,7 +142,8 @@ class SpacecraftSlave(Fmi2Slave):
         self._default_model = model
         self._specs = output_specs(model)
         orbit0 = sc.orbit.to_orbit().state_scalar(0.0)
-        self._u = {name: 0.0 for name, _, _ in _INPUTS}
+        self._inputs_meta = _INPUTS + _model_inputs(model)
+        self._u = {name: 0.0 for name, _, _ in self._inputs_meta}
         self._u["theta_dot"] = float(orbit0[1])
         self._u["mu_over_R3"] = float(orbit0[4])
         # parameters: name -> value; _par_meta: name -> (override key, unit, description, variability, type)
@@ -185,6 +202,8 @@ class SpacecraftSlave(Fmi2Slave):
         self._n_rhs = 0
         self._x = initial_state(model, _OrbitAtStart(self._u["theta_dot"], self._u["mu_over_R3"]))
         self._y = np.full(len(self._specs), np.nan)
+        self._y_full = True            # False: _y holds only the state-only outputs (NaN elsewhere)
+        self._dyn = needs_dynamics(model)
         self._h = 0.0                  # last integrator step [s]: the next doStep starts from it
         self._lin = None               # linear model when the parameter linear is true
         self._u_out = dict(self._u)    # inputs the current outputs are evaluated with
@@ -204,7 +223,7 @@ class SpacecraftSlave(Fmi2Slave):
         self._variables.append(meta)
 
     def _register_all(self):
-        for name, unit, text in _INPUTS:
+        for name, unit, text in self._inputs_meta:
             self._register(Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
                                 description=text, getter=(lambda n=name: self._u[n]),
                                 setter=(lambda v, n=name: self._set_input(n, v))),
@@ -240,7 +259,7 @@ class SpacecraftSlave(Fmi2Slave):
         xg[lay.quaternion] /= np.linalg.norm(xg[lay.quaternion])
         u0 = dict(self._u)
         out = {s.name: list(deps_par) for s in self._specs}
-        for name, _, _ in _INPUTS:
+        for name, _, _ in self._inputs_meta:
             u = dict(u0)
             u[name] = u0[name] * 1.5 if name in ("theta_dot", "mu_over_R3") else u0[name] + 1.0
             x1 = x0
@@ -267,14 +286,25 @@ class SpacecraftSlave(Fmi2Slave):
 
     # ------------------------------------------------------------------ helpers
     def _error(self, msg: str) -> bool:
+        """Refuse the call: logged at fmi2Error (the status shim then returns fmi2Error)."""
         self.log(f"{self.instance_name}: {msg}", Fmi2Status.error)
         return False
 
+    def _discard(self, msg: str) -> bool:
+        """The step is not accepted, logged at fmi2Discard: after an integration failure the
+        state stays at the step's start; after tumbling it is at the step's end (outputs show it)."""
+        self.log(f"{self.instance_name}: {msg}", Fmi2Status.discard)
+        return False
+
     def _inputs(self, u: dict):
+        """(Inputs of the equations, theta_dot, mu/R^3) from the FMU inputs ``u``."""
         torque = np.array([u["torque_dist_x"] + u["torque_ctrl_x"], u["torque_dist_y"] + u["torque_ctrl_y"],
                            u["torque_dist_z"] + u["torque_ctrl_z"]])
         lay = self._model.layout
-        return Inputs(torque, np.zeros(lay.n), np.zeros(lay.n_wheels)), u["theta_dot"], u["mu_over_R3"]
+        Q = np.array([u[f"{c.name}.Q"] for c in lay.coordinates]) if lay.n else np.zeros(0)
+        tm = self._model.wheel_torque_mode
+        wheel = np.array([u[f"{w}.torque"] if tm[i] else 0.0 for i, w in enumerate(lay.wheel_names)])
+        return Inputs(torque, Q, wheel.reshape(lay.n_wheels)), u["theta_dot"], u["mu_over_R3"]
 
     def _eval(self, x, u, t):
         inp, thd, n2 = self._inputs(u)
@@ -327,8 +357,14 @@ class SpacecraftSlave(Fmi2Slave):
         """Output i; before the end of initialization computed from the current parameters and
         inputs (a master propagating values in initialization mode sees the right ones)."""
         if self._initialized or self._init_error:
-            if self._y is None:        # evaluated when first read after a step, with that step's inputs
+            # evaluated when first read after a step, with that step's inputs: the state-only
+            # outputs (angles, rates, tips) cheaply, the rest (accelerations, H, energies) when read
+            if self._y is None:
+                self._y = evaluate_state_outputs(self._model, self._t, self._x, self._u_out["theta_dot"])
+                self._y_full = False
+            if self._dyn[i] and not self._y_full:
                 self._y = self._eval(self._x, self._u_out, self._t)
+                self._y_full = True
             return self._y[i]
         key = json.dumps([self._p, self._u, self._t0], sort_keys=True, default=repr)
         if key != self._preview_key:
@@ -356,6 +392,7 @@ class SpacecraftSlave(Fmi2Slave):
             self._t = self._t0
             self._lin = self._linear_model() if self._p["linear"] else None
             self._y = self._eval(self._x, self._u, self._t)
+            self._y_full = True
             self._u_out = dict(self._u)
             self._initialized = True
         except Exception as e:  # noqa: BLE001 - reported to the host
@@ -365,7 +402,7 @@ class SpacecraftSlave(Fmi2Slave):
                    + (f"\nparameters set: {changed}" if changed else ""))
             # not raised: a Python exception reaching pythonfmu 0.7 releases the instance twice
             # (cleanPyObject in handle_py_exception and again in the destructor) and crashes the host
-            # later; the error is logged now and every doStep returns False (fmi2Discard)
+            # later; logged at fmi2Error, which the status shim returns, and every doStep refuses
             self._init_error = msg
             self.log(msg, Fmi2Status.error)
 
@@ -415,7 +452,7 @@ class SpacecraftSlave(Fmi2Slave):
             if sol.status < 0 or not np.all(np.isfinite(sol.y[:, -1])):
                 t_fail = sol.t[-1] if sol.t.size else a
                 self._n_rhs += counter[0]
-                return self._error(f"integration failed at t = {t_fail:.9g} s (step from {t:.9g} s, "
+                return self._discard(f"integration failed at t = {t_fail:.9g} s (step from {t:.9g} s, "
                                    f"size {dt:.6g} s): {sol.message}")
             x = sol.y[:, -1]
         for tb, j in self._bps:
@@ -425,13 +462,13 @@ class SpacecraftSlave(Fmi2Slave):
         q = x[0:4]
         y = np.array(dcm_to_euler(quat_to_dcm(q / math.sqrt(float(q @ q)))))   # for the checks
         if not np.all(np.isfinite(y)):
-            return self._error(f"non-finite libration angles at t = {t_end:.9g} s")
+            return self._discard(f"non-finite libration angles at t = {t_end:.9g} s")
         self._x, self._t, self._y, self._u_out = x, t_end, None, dict(self._u)
         self._n_steps += 1
         lim = self._p["tumble_limit"]
         for k, name in enumerate(("pitch", "roll", "yaw")):
             if abs(y[k]) > lim:
-                return self._error(f"tumbling: |{name}| = {abs(y[k]):.6g} rad exceeds tumble_limit = {lim:.6g} rad "
+                return self._discard(f"tumbling: |{name}| = {abs(y[k]):.6g} rad exceeds tumble_limit = {lim:.6g} rad "
                                    f"at t = {t_end:.9g} s")
         return True
 
@@ -473,9 +510,8 @@ class SpacecraftSlave(Fmi2Slave):
             F = expm(E)
             self._lin["cache"][key] = (F[:n, :n], F[:n, n:])
         Phi, Gam = self._lin["cache"][key]
-        u = np.zeros(L.B.shape[1])
-        u[0:3] = [self._u["torque_dist_x"] + self._u["torque_ctrl_x"], self._u["torque_dist_y"] + self._u["torque_ctrl_y"],
-                  self._u["torque_dist_z"] + self._u["torque_ctrl_z"]]
+        inp = self._inputs(self._u)[0]
+        u = np.concatenate([inp.torque, inp.Q, inp.wheel])          # the order of linear.input_names
         xe = self._euler_state(self._x)
         xe = L.x_op + Phi @ (xe - L.x_op) + Gam @ (u - L.u_op)
         x = self._lin["form"].to_state(xe)
@@ -485,7 +521,7 @@ class SpacecraftSlave(Fmi2Slave):
         lim = self._p["tumble_limit"]
         for k, name in enumerate(("pitch", "roll", "yaw")):
             if not abs(xe[k]) <= lim:
-                return self._error(f"tumbling: |{name}| = {abs(xe[k]):.6g} rad exceeds tumble_limit = {lim:.6g} rad "
+                return self._discard(f"tumbling: |{name}| = {abs(xe[k]):.6g} rad exceeds tumble_limit = {lim:.6g} rad "
                                    f"at t = {t_end:.9g} s (linear equations)")
         return True
 
