@@ -18,7 +18,7 @@ def test_b1_cosimulation_matches_simulate(fmu_dir, tmp_path):
     assert res.verdict == "completed"
     data = np.genfromtxt(res.path, delimiter=",", names=True)
     craft = load_spacecraft("sfu")
-    ref = simulate(build(craft), craft.orbit.to_orbit(), 120.0, output_interval=10.0)
+    ref = simulate(build(craft), craft.orbit.to_orbit(), 120.0, output_interval=1.0)
     pitch_ref = ref.column("pitch")
     assert data["time"] == pytest.approx(ref.t)
     # the orbit FMU's rates are constant on a circular orbit: the coupling is exact, so only

@@ -101,8 +101,8 @@ def _check_eccentric(sc, d, craft):
 
     orb = KeplerOrbit.from_period(5400.0, e=0.1)
     model = build(craft)
-    ref = simulate(model, orb, T_SFU, output_interval=10.0)
-    circ = simulate(model, KeplerOrbit.from_period(5400.0), T_SFU, output_interval=10.0)
+    ref = simulate(model, orb, T_SFU, output_interval=1.0)
+    circ = simulate(model, KeplerOrbit.from_period(5400.0), T_SFU, output_interval=1.0)
     err = np.abs(d["sc.pitch"] - ref.column("pitch")).max()
     effect = np.abs(ref.column("pitch") - circ.column("pitch")).max()
     assert effect > 1e-6                     # the eccentricity matters ...

@@ -47,8 +47,8 @@ limit = 1.5707963
 
 SFU_REC = '''
 [record]
-variables = ["sc.pitch", "sc.roll", "sc.yaw", "sc.B1.tip", "sc.B2.tip", "sc.B1.length", "sc.B2.length", "sc.H"]
-interval = 10.0
+variables = ["sc.pitch", "sc.roll", "sc.yaw", "sc.B1.tip", "sc.B2.tip", "sc.B1.length", "sc.B2.length"]
+interval = 1.0                  # s: the pedals' 0.1-0.5 Hz modes need it (10 s samples alias them)
 '''
 
 PMC_REC = '''
@@ -146,7 +146,7 @@ to = "sc.torque_ctrl_{a}"
 CTRL_REC = '''
 [record]
 variables = ["sc.pitch", "sc.roll", "sc.yaw", "sc.B1.tip", "sc.B2.tip", "sc.B1.length", "ctrl.torque_x", "ctrl.torque_y", "ctrl.torque_z"]
-interval = 5.0
+interval = 1.0
 '''
 
 
