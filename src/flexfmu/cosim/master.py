@@ -275,16 +275,17 @@ class Master:
         k = min(self.extrapolation, len(samples) - 1)
         if k <= 0:
             return current
-        ts = self.start_time + self.base_step * np.array([h[0] for h in samples[-(k + 1):]], dtype=float)
-        ys = np.array([h[1] for h in samples[-(k + 1):]])
-        # Lagrange form: exact for the polynomial of degree k through the samples
+        last = samples[-(k + 1):]
+        # Lagrange form in ticks (exact integers): the polynomial of degree k through the samples;
+        # plain floats, as this runs per input per step
+        x = (t_mid - self.start_time) / self.base_step
         val = 0.0
-        for i in range(k + 1):
+        for i, (ki, yi) in enumerate(last):
             li = 1.0
-            for j in range(k + 1):
+            for j, (kj, _) in enumerate(last):
                 if i != j:
-                    li *= (t_mid - ts[j]) / (ts[i] - ts[j])
-            val += li * ys[i]
+                    li *= (x - kj) / (ki - kj)
+            val += li * yi
         return float(val)
 
     def _settle(self) -> None:
