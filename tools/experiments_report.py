@@ -87,9 +87,10 @@ def main() -> None:
               "momentum exchange swings pitch to about -18 deg (about -12 deg with one pedal), retrieval "
               "to +40 to +48 deg (faster retrieval, larger swing). Within 0.5 orbit none tumbles. The "
               "Coriolis force of the moving pedal bends it by tens of micrometres. The tip histories are "
-              "sampled every 10 s while the pedals vibrate at 0.19-1.93 Hz, so the tip plots are aliased "
-              "and the tip peaks are lower bounds; for the vibration itself record at `step = 0.1` or use "
-              "`flexfmu simulate sfu --interval 0.05`.",
+              "sampled every 1 s: the deployed pedals' 0.19 Hz vibration is resolved, the stowed (3 m) "
+              "pedals' 1.93 Hz is not: after a retrieval it aliases into the slow beat of the tip plots, "
+              "whose envelope (and the tip peaks, lower bounds) still holds; for the vibration itself "
+              "record at `step = 0.1` or use `flexfmu simulate sfu --interval 0.05`.",
               "* SFU out-of-plane (pedals along the orbit normal): with zero initial libration the "
               "libration stays at round-off. This is exact symmetry: the deployment changes neither the "
               "inertia about the orbit normal nor any product of inertia, and the Coriolis force along "
