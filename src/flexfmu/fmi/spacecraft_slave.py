@@ -143,6 +143,10 @@ class SpacecraftSlave(Fmi2Slave):
         self._specs = output_specs(model)
         orbit0 = sc.orbit.to_orbit().state_scalar(0.0)
         self._inputs_meta = _INPUTS + _model_inputs(model)
+        # names of the Q and wheel-torque inputs in state order (resolved once: _inputs runs per doStep)
+        self._q_names = tuple(f"{c.name}.Q" for c in model.layout.coordinates)
+        self._wheel_names = tuple(f"{w}.torque" if tm else None
+                                  for w, tm in zip(model.layout.wheel_names, model.wheel_torque_mode))
         self._u = {name: 0.0 for name, _, _ in self._inputs_meta}
         self._u["theta_dot"] = float(orbit0[1])
         self._u["mu_over_R3"] = float(orbit0[4])
@@ -300,11 +304,9 @@ class SpacecraftSlave(Fmi2Slave):
         """(Inputs of the equations, theta_dot, mu/R^3) from the FMU inputs ``u``."""
         torque = np.array([u["torque_dist_x"] + u["torque_ctrl_x"], u["torque_dist_y"] + u["torque_ctrl_y"],
                            u["torque_dist_z"] + u["torque_ctrl_z"]])
-        lay = self._model.layout
-        Q = np.array([u[f"{c.name}.Q"] for c in lay.coordinates]) if lay.n else np.zeros(0)
-        tm = self._model.wheel_torque_mode
-        wheel = np.array([u[f"{w}.torque"] if tm[i] else 0.0 for i, w in enumerate(lay.wheel_names)])
-        return Inputs(torque, Q, wheel.reshape(lay.n_wheels)), u["theta_dot"], u["mu_over_R3"]
+        Q = np.array([u[n] for n in self._q_names], dtype=float)
+        wheel = np.array([u[n] if n else 0.0 for n in self._wheel_names], dtype=float)
+        return Inputs(torque, Q, wheel), u["theta_dot"], u["mu_over_R3"]
 
     def _eval(self, x, u, t):
         inp, thd, n2 = self._inputs(u)
