@@ -104,9 +104,9 @@ def _variant(source: str, scenario_dir: Path, fmu_dir: Path, rebuild: bool, over
     digest = hashlib.sha1(repr(sorted((k, repr(v)) for k, v in overrides.items())).encode()).hexdigest()[:8]
     name = f"{Path(source).stem}_{digest}"
     target = fmu_dir / f"{name}.fmu"
-    text = variant_toml(base, overrides, name)
-    if _reusable(target, rebuild):
+    if _reusable(target, rebuild):           # the name's digest covers the overrides
         return target
+    text = variant_toml(base, overrides, name)
     vdir = fmu_dir / "variants"
     vdir.mkdir(parents=True, exist_ok=True)
     (vdir / f"{name}.toml").write_text(text)
