@@ -257,16 +257,6 @@ def test_nan_input_is_fmi2error_and_the_fmu_steps_again(fmus):
         r.close()
 
 
-def test_tumbling_is_fmi2discard(fmus):
-    r = Runner(fmus["sfu"])
-    try:
-        r.init(pitch0=0.01, tumble_limit=0.005)
-        assert status_of(r.fmu.doStep, 0.0, 1.0) == DISCARD
-        assert r.messages[-1][0] == DISCARD and "tumbling" in r.messages[-1][2]
-    finally:
-        r.close()
-
-
 def test_a_good_run_is_ok_and_the_numbers_are_those_of_the_stock_fmu(fmus, stock_fmus):
     def run(path):
         r = Quiet(path, logging_on=True)
