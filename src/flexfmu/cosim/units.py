@@ -68,12 +68,12 @@ _LOGGER = None               # the one ctypes logger of the process (see _log_ca
 
 
 def _dispatch(env, instance, status, category, message):
-    sink = _SINKS.get(env or 0)
-    if sink is not None:
-        sink[0].append((int(status), (category or b"").decode("utf-8", "replace"),
-                        (message or b"").decode("utf-8", "replace")))
-        if sink[1] is not None:
-            del sink[0][:-sink[1]]
+    messages, limit = _SINKS.get(env or 0, (None, None))
+    if messages is not None:
+        messages.append((int(status), (category or b"").decode("utf-8", "replace"),
+                         (message or b"").decode("utf-8", "replace")))
+        if limit is not None:
+            del messages[:-limit]
 
 
 def _log_callbacks(messages: list, limit: Optional[int] = 50):

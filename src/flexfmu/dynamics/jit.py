@@ -10,6 +10,7 @@ keeps both equal to round-off.
 """
 from __future__ import annotations
 
+import functools
 import os
 
 try:  # pragma: no cover - depends on the environment
@@ -23,6 +24,7 @@ except ImportError:  # pragma: no cover
     AVAILABLE = False
 
 
+@functools.lru_cache(maxsize=None)        # asked twice per compiled function
 def _fmu_cache_dir(py_file: str):
     """Where compiled kernels of an FMU's embedded flexfmu copy are cached: a user
     cache directory named by the content of the package (``flexfmu_manifest.json``

@@ -101,9 +101,8 @@ _DYNAMIC_NAMES = frozenset({"H", "kinetic_energy", "elastic_energy", "gravity_en
 def evaluate_state_outputs(model: SystemModel, t: float, x: np.ndarray, theta_dot: float) -> np.ndarray:
     """The outputs the state alone gives, in :func:`output_names` order; NaN where
     :func:`needs_dynamics` is True.  Bitwise the values :func:`evaluate_outputs` returns."""
-    specs_n = _n_outputs(model)
-    out = np.full(specs_n, np.nan)
-    idx = _state_index(model)
+    dyn, idx = _masks(model)
+    out = np.full(dyn.size, np.nan)
     out[idx] = _state_part(model, t, x, theta_dot)
     return out
 
@@ -134,9 +133,10 @@ def evaluate_outputs(model: SystemModel, t: float, x: np.ndarray, inputs: Inputs
         dyn += [*(sf / MICRO_G), float(np.linalg.norm(sf) / MICRO_G)]
     inv = invariants(model, t, x, n2 if model.gravity else 0.0, kin=kin, mt=mt)
     dyn += [*inv.H_B, float(np.linalg.norm(inv.H_B)), inv.T, inv.U_el, inv.U_gg, inv.T + inv.U_el + inv.U_gg]
-    out = np.empty(_n_outputs(model))
-    out[_state_index(model)] = _state_part(model, t, x, theta_dot)
-    out[_dyn_mask(model)] = dyn
+    mask, idx = _masks(model)
+    out = np.empty(mask.size)
+    out[idx] = _state_part(model, t, x, theta_dot)
+    out[mask] = dyn
     return out
 
 
@@ -166,22 +166,11 @@ def _state_part(model: SystemModel, t: float, x: np.ndarray, theta_dot: float) -
     return out
 
 
-def _n_outputs(model: SystemModel) -> int:
-    return _dyn_mask(model).size
-
-
-def _dyn_mask(model: SystemModel) -> np.ndarray:
-    return _masks(model)[0]
-
-
-def _state_index(model: SystemModel) -> np.ndarray:
-    return _masks(model)[1]
-
-
 _MASKS: dict = {}     # id(model) -> (weak reference, mask, state indices); models are frozen, not hashable
 
 
-def _masks(model: SystemModel):
+def _masks(model: SystemModel) -> tuple[np.ndarray, np.ndarray]:
+    """(:func:`needs_dynamics` mask, indices of the state-only outputs), cached per model."""
     hit = _MASKS.get(id(model))
     if hit is None or hit[0]() is not model:
         key = id(model)
