@@ -103,3 +103,66 @@ def test_linear_response_matches_nonlinear(setup):
     err_big = _compare(model, orbit, lm, 1e-3, t_end)
     ratio = err_big.max() / err_small.max()
     assert 5.0 < ratio < 20.0, ratio
+
+
+class _FakeForm:
+    """An EulerForm stand-in (n = 1, no wheels) whose accelerations are
+    ``accel(z)`` for z = (pitch, roll, yaw, p): the equilibrium solve's logic
+    on a problem with a known answer."""
+
+    def __init__(self, accel):
+        self.n, self.nw, self.accel = 1, 0, accel
+
+        class _Layout:
+            names = ["B1.z1"]
+
+        class _Model:
+            layout = _Layout()
+        self.model = _Model()
+
+    def __call__(self, xe, u):
+        out = np.zeros(8)
+        out[4:8] = self.accel(xe[0:4])
+        return out
+
+
+Z_STAR = np.array([0.3, -0.02, 0.01, 1e-3])
+
+
+def test_equilibrium_is_judged_by_the_residual_not_the_solver_flag(monkeypatch):
+    import scipy.optimize
+    from flexfmu.dynamics import linear as lin
+
+    form = _FakeForm(lambda z: (z - Z_STAR) + 0.5 * (z - Z_STAR) ** 3)
+
+    class _Flagged:                      # converged to round-off, but flagged as failed
+        x = Z_STAR + 1e-15
+        success = False
+        message = "The iteration is not making good progress"
+    monkeypatch.setattr(lin, "root", lambda *a, **k: _Flagged())
+    xe = lin.equilibrium(form)
+    np.testing.assert_allclose(xe[0:4], Z_STAR, rtol=0, atol=1e-12)
+    assert np.all(xe[4:] == 0)
+    # a solver result that is simply wrong is polished by Newton steps, not returned as is
+    monkeypatch.setattr(lin, "root", scipy.optimize.root)
+    _Flagged.x = Z_STAR + 1e-3
+    monkeypatch.setattr(lin, "root", lambda *a, **k: _Flagged())
+    np.testing.assert_allclose(lin.equilibrium(form)[0:4], Z_STAR, rtol=0, atol=1e-12)
+
+
+def test_no_equilibrium_is_an_error_naming_the_coordinate():
+    from flexfmu.dynamics.linear import EquilibriumError, equilibrium
+
+    # the roll acceleration never vanishes: 1 + roll^2 > 0
+    form = _FakeForm(lambda z: np.array([z[0] - 0.3, 1.0 + z[1] ** 2, z[2], z[3]]))
+    with pytest.raises(EquilibriumError, match=r"no static equilibrium.*roll") as err:
+        equilibrium(form)
+    assert err.value.names[1] == "roll" and abs(err.value.residual[1]) >= 1.0
+
+
+def test_neutral_equilibrium_is_accepted():
+    from flexfmu.dynamics.linear import equilibrium
+
+    # yaw has no restoring acceleration at all (free flight): a neutral direction, zero residual
+    form = _FakeForm(lambda z: np.array([z[0] - 0.3, z[1], 0.0, z[3] - 1e-3]))
+    np.testing.assert_allclose(equilibrium(form)[0:4], [0.3, 0.0, 0.0, 1e-3], rtol=0, atol=1e-12)

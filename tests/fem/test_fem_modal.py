@@ -9,6 +9,7 @@ import scipy.sparse as sp
 from flexfmu.fem import (BeamSection, FEMError, Member, Node, PlateStrip, PointMass, RigidLink, Structure,
                          Support, assemble, classify_rigid, modes, modes_dense, modes_sparse,
                          plate_strip_section)
+from flexfmu.fem.modal import normalize_signs
 
 
 def _frame(supports=()):
@@ -39,13 +40,34 @@ def test_dense_and_sparse_agree(supports):
         kk = res.shapes.T @ system.K @ res.shapes
         np.testing.assert_allclose(np.diag(kk), res.eigenvalues, rtol=1e-8, atol=1e-6)
         np.testing.assert_allclose(res.frequency_hz, res.omega / (2 * np.pi))
-    # identical elastic shapes (sign-normalised; frequencies are distinct here)
+    # identical elastic shapes up to sign (frequencies are distinct here, so each mode
+    # is determined up to sign); the sign rule itself is tested separately below
     assert np.all(np.diff(dense.elastic_omega) / dense.elastic_omega[1:] > 1e-6)
-    np.testing.assert_allclose(sparse.elastic_shapes, dense.elastic_shapes, atol=1e-6)
+    s = np.sign(np.einsum("ik,ik->k", sparse.elastic_shapes, system.M @ dense.elastic_shapes))
+    np.testing.assert_allclose(sparse.elastic_shapes * s, dense.elastic_shapes, atol=1e-6)
     # identical rigid-body subspaces
     if dense.n_rigid:
         cross = dense.rigid_shapes.T @ system.M @ sparse.rigid_shapes
         np.testing.assert_allclose(np.linalg.svd(cross, compute_uv=False), 1.0, atol=1e-8)
+
+
+def test_sign_rule_is_decided_by_a_margin_not_by_round_off():
+    # a column with a +-tie at its largest magnitude (a symmetric mode): round-off on
+    # either tied entry must not flip the sign, nor may scaling or the solver's sign
+    v = np.array([0.1, 0.14344, -0.03, -0.14344, 0.02])
+    ref = normalize_signs(v[:, None])[:, 0]
+    assert ref[1] > 0                                   # first entry >= half the maximum
+    for eps in (1e-15, -1e-15):
+        for flip in (1.0, -1.0):
+            w = flip * v.copy()
+            w[3] *= 1 + eps
+            np.testing.assert_array_equal(np.sign(normalize_signs(w[:, None])[:, 0]), np.sign(ref))
+    # the dense solver applies the rule: in every mode the first entry of at least half
+    # the maximum magnitude is positive
+    res = modes_dense(assemble(_frame()).K, assemble(_frame()).M, 12)
+    mag = np.abs(res.shapes)
+    first = np.argmax(mag >= 0.5 * mag.max(axis=0), axis=0)
+    assert np.all(res.shapes[first, np.arange(12)] > 0)
 
 
 def test_modes_dispatches_by_size_and_takes_a_custom_shift():

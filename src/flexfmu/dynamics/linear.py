@@ -101,13 +101,53 @@ def input_names(model: SystemModel) -> list[str]:
             + [f"{w}.torque" for w in model.layout.wheel_names])
 
 
+class EquilibriumError(ValueError):
+    """No static equilibrium found: ``residual`` [rad/s^2 or m/s^2] per coordinate,
+    ``offset`` the Newton correction still needed [rad or m]."""
+
+    def __init__(self, message: str, names: list, residual: np.ndarray, offset: np.ndarray):
+        super().__init__(message)
+        self.names, self.residual, self.offset = names, residual, offset
+
+
+#: An operating point is accepted when one more Newton step would move no
+#: coordinate by more than this [rad or m]: a scale-free measure of the residual.
+EQUILIBRIUM_TOL = 1e-10
+
+
+def _newton_offset(resid, z: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """The Newton correction dz with J dz = -r at z (central-difference J).
+
+    Least squares, so that a neutral direction (a singular J, e.g. yaw
+    without gravity gradient) gets no correction; NaN where -r is not in the
+    range of J (no equilibrium along that direction)."""
+    J = np.empty((r.size, z.size))
+    for i in range(z.size):
+        h = 1e-6 * max(1e-3, abs(z[i]))
+        d = np.zeros_like(z); d[i] = h
+        J[:, i] = (resid(z + d) - resid(z - d)) / (2 * h)
+    dz, *_ = np.linalg.lstsq(J, -r, rcond=1e-12)
+    if np.linalg.norm(J @ dz + r) > 1e-6 * np.linalg.norm(r):
+        return np.full_like(z, np.nan)
+    return dz
+
+
 def equilibrium(form: EulerForm, guess: Optional[np.ndarray] = None) -> np.ndarray:
-    """Static equilibrium (zero rates) of angles and p nearest to ``guess`` (default 0)."""
+    """Static equilibrium (zero rates) of angles and p nearest to ``guess`` (default 0).
+
+    Convergence is judged by the residual, not by the solver's flag: scipy's
+    hybr can converge to round-off and still report "not making good
+    progress".  The point is accepted when the Newton correction it still
+    needs is below :data:`EQUILIBRIUM_TOL` in every coordinate (after up to
+    three polishing Newton steps); otherwise :class:`EquilibriumError` names
+    the residual and the coordinates.  Never a silent fallback.
+    """
     n = form.n
     size = 6 + 2 * n + form.nw
     xe = np.zeros(size) if guess is None else np.array(guess, float)
     u = np.zeros(3 + n + form.nw)
     idx = np.r_[0:3 + n]
+    names = ["pitch", "roll", "yaw"] + list(form.model.layout.names)
 
     def resid(z):
         y = xe.copy()
@@ -115,10 +155,26 @@ def equilibrium(form: EulerForm, guess: Optional[np.ndarray] = None) -> np.ndarr
         return form(y, u)[3 + n:6 + 2 * n]        # accelerations must vanish
 
     sol = root(resid, xe[idx], method="hybr", options={"xtol": 1e-14})
-    out = xe.copy()
-    if sol.success:
-        out[idx] = sol.x
-    return out
+    z = sol.x if np.all(np.isfinite(sol.x)) else xe[idx].copy()
+    for _ in range(4):
+        r = resid(z)
+        dz = _newton_offset(resid, z, r)
+        if np.all(np.abs(dz) <= EQUILIBRIUM_TOL):
+            out = xe.copy()
+            out[idx] = z
+            return out
+        if not np.all(np.isfinite(dz)):
+            break
+        z = z + dz
+    r = resid(z)
+    # rank by the correction still needed where it is known, else by the residual itself
+    key = np.abs(dz) if np.all(np.isfinite(dz)) else np.abs(r)
+    worst = np.argsort(-key)[:3]
+    detail = ", ".join(f"{names[i]}: acceleration {r[i]:.3g} rad/s^2 or m/s^2, correction {dz[i]:.3g}"
+                       for i in worst)
+    why = " ".join(str(sol.message).split())
+    raise EquilibriumError(f"no static equilibrium found near the guess (solver: {why}); "
+                           f"largest remaining residuals: {detail}", names, r, dz)
 
 
 def jacobians(form: EulerForm, xe: np.ndarray, u: np.ndarray, rel_step: float = 1e-6):

@@ -58,7 +58,8 @@ class ModalResult:
 
     ``eigenvalues``: lambda_i = omega_i^2 [rad^2/s^2], shape (count,);
     ``shapes``: (n_dofs, count) mass-normalised mode shapes (Phi^T M Phi = I),
-    sign fixed so that the largest-magnitude entry of each is positive;
+    sign fixed by :func:`normalize_signs` (the first entry of at least half
+    the largest magnitude is positive);
     ``rigid``: bool mask of rigid-body modes (always the leading ones).
     """
 
@@ -169,6 +170,29 @@ def _check(K, M, count, rigid_ratio, owner: str) -> int:
     return int(n)
 
 
+def normalize_signs(phi: np.ndarray, fraction: float = 0.5) -> np.ndarray:
+    """Columns of ``phi`` with their sign fixed: the first entry (in DOF order)
+    whose magnitude is at least ``fraction`` of the column's largest is made
+    positive.
+
+    Why not "the largest entry positive": symmetric structures have mode
+    shapes with two entries of equal magnitude and opposite sign, and
+    round-off (CPU, BLAS) then picks which one is largest, flipping the
+    sign.  The first entry above half the maximum is decided by a margin of
+    half the maximum, so round-off cannot flip it unless an entry sits
+    within round-off of exactly ``fraction`` of the maximum.
+    """
+    phi = np.array(phi, dtype=float, copy=True)
+    if phi.size == 0:
+        return phi
+    mag = np.abs(phi)
+    big = mag >= fraction * mag.max(axis=0, keepdims=True)
+    first = np.argmax(big, axis=0)                    # first True per column
+    signs = np.sign(phi[first, np.arange(phi.shape[1])])
+    signs[signs == 0] = 1.0                           # an all-zero column stays as it is
+    return phi * signs
+
+
 def _finish(K, M, vectors: np.ndarray, count: int, rigid_ratio: float) -> ModalResult:
     """Rayleigh-Ritz on span(vectors), classification, normalisation."""
     KV = K @ vectors
@@ -179,10 +203,7 @@ def _finish(K, M, vectors: np.ndarray, count: int, rigid_ratio: float) -> ModalR
     mr = 0.5 * (mr + mr.T)
     lam, q = sla.eigh(kr, mr)
     phi = vectors @ q
-    idx = np.argmax(np.abs(phi), axis=0)
-    signs = np.sign(phi[idx, np.arange(phi.shape[1])])
-    signs[signs == 0] = 1.0
-    phi = phi * signs
+    phi = normalize_signs(phi)
     rigid = classify_rigid(np.sqrt(np.abs(lam)), rigid_ratio)
     lam, phi, rigid = lam[:count].copy(), phi[:, :count].copy(), rigid[:count].copy()
     for a in (lam, phi, rigid):
