@@ -1,0 +1,101 @@
+"""Compiled core benchmark (issue 10).  Run:  python benchmarks/bench_native.py
+
+One right-hand-side evaluation of the built-in ``sfu`` (mid-deployment,
+t = 300 s) and ``pmc`` (and ``pmc-system``) models, median of 15 repeats:
+
+* ``C loop``: fc_rhs called in a C loop (fc_rhs_repeat), the cost an
+  integrator running in C sees;
+* ``C via Python``: flexfmu.native.Core.derivative (copies + one ctypes call);
+* ``numba``: today's flexfmu.dynamics.fast.derivative (numba kernels when
+  numba is installed, else its numpy path), measured in the same run.
+
+One output sample (every output of flexfmu.dynamics.outputs, H and energies
+included): Core.outputs against the reference evaluate_outputs.
+
+Budgets (issue 10): sfu <= 2 us, pmc <= 10 us per right-hand side; one output
+sample <= 5 us.
+"""
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+
+from flexfmu import native
+from flexfmu.config import load_spacecraft
+from flexfmu.dynamics.eom import Inputs            # before fast: eom imports fast at its end
+from flexfmu.dynamics import fast, jit  # noqa: E402,I001
+from flexfmu.dynamics.outputs import evaluate_outputs
+from flexfmu.dynamics.structure import build
+from flexfmu.simulate import initial_state
+
+BUDGET_US = {"sfu": 2.0, "pmc": 10.0}
+
+
+REPEATS = 15          # short repeats, so that a burst of load on the shared machine spoils few of them
+
+
+def _median_us(fn, calls: int, repeats: int = REPEATS) -> float:
+    fn()
+    runs = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        runs.append((time.perf_counter() - t0) / calls * 1e6)
+    return statistics.median(runs)
+
+
+def _c_loop_us(core: native.Core, calls: int, repeats: int = REPEATS) -> float:
+    lib = core._lib
+    runs = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        lib.fc_rhs_repeat(core._call_addr, calls)
+        runs.append((time.perf_counter() - t0) / calls * 1e6)
+    return statistics.median(runs)
+
+
+def case(name: str, t: float):
+    sc = load_spacecraft(name)
+    model = build(sc)
+    orbit = sc.orbit.to_orbit()
+    x = initial_state(model, orbit)
+    lay = model.layout
+    rng = np.random.default_rng(0)
+    x[lay.p] += 1e-3 * rng.standard_normal(lay.n)
+    x[lay.p_dot] += 1e-4 * rng.standard_normal(lay.n)
+    u = Inputs.zero(model)
+    _, thd, _, _, n2 = orbit.state_scalar(t)
+    core = native.Core(model)
+    ref, _ = fast.derivative(model, t, x, u, thd, n2)
+    got, _ = core.derivative(t, x, u, thd, n2)
+    diff = float(np.abs(got - ref).max() / np.abs(ref).max())
+    slow = name == "pmc-system"          # the numpy path takes milliseconds there
+    c_loop = _c_loop_us(core, 5000)
+    c_py = _median_us(lambda: core.derivative(t, x, u, thd, n2), 2000)
+    nb = _median_us(lambda: fast.derivative(model, t, x, u, thd, n2), 20 if slow else 2000)
+    out_c = _median_us(lambda: core.outputs(t, x, u, thd, n2), 2000)
+    out_py = _median_us(lambda: evaluate_outputs(model, t, x, u, thd, n2), 5 if slow else 200)
+    npts = model.static.m.size + (model.deploy_points.xi.size if model.deploying else 0)
+    return dict(name=name, n=lay.n, points=npts, groups=core.block.groups, c_loop=c_loop, c_py=c_py, numba=nb,
+                diff=diff, out_c=out_c, out_py=out_py)
+
+
+def main() -> None:
+    print(f"numba path: {'numba kernels' if jit.AVAILABLE else 'numpy (numba not installed)'}")
+    for name, t in (("sfu", 300.0), ("pmc", 0.0), ("pmc-system", 0.0)):
+        r = case(name, t)
+        budget = BUDGET_US.get(name)
+        btxt = f"; budget {budget:g} us" if budget else ""
+        print(f"rhs {name:10s} n = {r['n']:2d}, {r['points']:4d} points: C loop {r['c_loop']:7.2f} us, "
+              f"C via Python {r['c_py']:7.2f} us, numba path {r['numba']:8.2f} us "
+              f"(x{r['numba'] / r['c_loop']:.1f} C loop, x{r['numba'] / r['c_py']:.1f} via Python){btxt}; "
+              f"max |C - fast| / max |fast| = {r['diff']:.1e}")
+        print(f"    output sample: C via Python {r['out_c']:7.2f} us, reference evaluate_outputs "
+              f"{r['out_py']:9.1f} us (x{r['out_py'] / r['out_c']:.0f}); budget 5 us")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,103 @@
+"""Compile flexcore (``c/*.c``) into a shared library with the system C compiler.
+
+Standard library only: ``setup.py`` loads this file by path at install time,
+before numpy or flexfmu are importable.
+
+Flags: ``-O3 -ffp-contract=off`` and no ``-ffast-math``, and on x86-64 the
+generic ``-march=x86-64`` (never ``-march=native``), so the arithmetic is
+plain IEEE double on every x86-64 CPU: results do not depend on FMA or AVX
+availability.  The library records the hash of its sources and flags
+(``fc_source_hash``); a library whose hash differs from the sources beside
+it is stale and is not used.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SRC_DIR = os.path.join(HERE, "c")
+#: the translation units of the library (the integrator joins here when it lands)
+SOURCES = ("flexcore.c",)
+HEADERS = ("flexcore.h",)
+#: where ``pip install`` puts the prebuilt library, inside the package
+PREBUILT_DIR = os.path.join(HERE, "_lib")
+
+
+class CompileError(RuntimeError):
+    """No usable C compiler, or the compiler rejected the sources."""
+
+
+def library_filename() -> str:
+    return "libflexcore.dylib" if sys.platform == "darwin" else "libflexcore.so"
+
+
+def flags() -> list[str]:
+    f = ["-std=c99", "-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fno-math-errno"]
+    if platform.machine().lower() in ("x86_64", "amd64"):
+        f += ["-march=x86-64", "-mtune=generic"]
+    return f
+
+
+def source_hash(src_dir: str = SRC_DIR) -> str:
+    """sha256 (20 hex digits) of the sources, headers and flags."""
+    h = hashlib.sha256()
+    for name in SOURCES + HEADERS:
+        with open(os.path.join(src_dir, name), "rb") as f:
+            h.update(name.encode() + b"\0" + f.read() + b"\0")
+    h.update(" ".join(flags()).encode())
+    return h.hexdigest()[:20]
+
+
+def find_compiler() -> str | None:
+    """$CC if set, else the first of cc, gcc, clang on PATH."""
+    cc = os.environ.get("CC")
+    if cc:
+        if shutil.which(cc.split()[0]) is None:
+            raise CompileError(f"CC={cc!r}: no such compiler on PATH")
+        return cc
+    for name in ("cc", "gcc", "clang"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def compile_library(dest_dir: str, src_dir: str = SRC_DIR) -> str:
+    """Compile the library into ``dest_dir`` (created if needed), atomically:
+    written under a temporary name, then renamed.  Returns its path."""
+    cc = find_compiler()
+    if cc is None:
+        raise CompileError("no C compiler found (set CC, or install cc/gcc/clang)")
+    digest = source_hash(src_dir)
+    os.makedirs(dest_dir, exist_ok=True)
+    target = os.path.join(dest_dir, library_filename())
+    fd, tmp = tempfile.mkstemp(prefix=".flexcore-", suffix=".tmp", dir=dest_dir)
+    os.close(fd)
+    cmd = (cc.split() + flags() + [f'-DFC_SOURCE_HASH="{digest}"', "-I", src_dir]
+           + [os.path.join(src_dir, s) for s in SOURCES] + ["-o", tmp, "-lm"])
+    try:
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0:
+            raise CompileError(f"{' '.join(cmd)} failed ({res.returncode}):\n{res.stderr.strip()}")
+        os.chmod(tmp, 0o755)
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return target
+
+
+def cache_dir(digest: str) -> str:
+    """$XDG_CACHE_HOME/flexfmu/native/<hash> (default ~/.cache)."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "flexfmu", "native", digest)
+
+
+if __name__ == "__main__":          # python src/flexfmu/native/build.py [DEST]: compile by hand
+    print(compile_library(sys.argv[1] if len(sys.argv) > 1 else PREBUILT_DIR))
