@@ -46,7 +46,7 @@ def test_simulate_overrides_initial_tip(tmp_path):
     (["simulate", "sfu", "--set", "B1.deploy.from=-1", "--stop-time", "10"], ["deploy.from", "B1"]),
     (["simulate", "sfu", "--set", "B7.length=2", "--stop-time", "10"], ["B7"]),
     (["simulate", "sfu", "--set", "pitch", "--stop-time", "10"], ["NAME=VALUE"]),
-    (["simulate", "sfu", "--stop-time", "-5"], ["stop_time"]),
+    (["simulate", "sfu", "--stop-time", "-5"], ["--stop-time", "> 0", "-5"]),
 ])
 def test_bad_input_exits_2_naming_the_problem(args, words, tmp_path, capsys):
     rc = main(args + ["--out", str(tmp_path)])
@@ -72,6 +72,7 @@ def test_linearize_writes_matrices(tmp_path, capsys):
 
 def test_interrupted_simulation_keeps_what_it_computed(monkeypatch):
     """Ctrl-C in the middle of a run: status -2 and the samples of the chunks before it."""
+    import flexfmu.simulate as sim      # first: importing dynamics.fast before dynamics.eom is circular
     from flexfmu.config import load_spacecraft
     from flexfmu.dynamics import fast
     from flexfmu.dynamics.structure import build
@@ -86,9 +87,10 @@ def test_interrupted_simulation_keeps_what_it_computed(monkeypatch):
             raise KeyboardInterrupt
         return real(model_, t, *a, **k)
 
-    import flexfmu.simulate as sim
-
     monkeypatch.setattr(sim, "derivative", interrupting)
     res = simulate(model, sc.orbit.to_orbit(), 1000.0, output_interval=10.0)
     assert res.status == -2 and "interrupted" in res.message
-    assert 250.0 <= res.t[-1] <= 300.0 and res.t[0] == 0.0          # chunks of 20 s before the interruption
+    # the samples of every step before the interruption (the step that crossed t = 300 s is lost)
+    assert 250.0 <= res.t[-1] <= 300.0 and res.t[0] == 0.0
+    assert res.t_reached <= 300.0 and res.t[-1] <= res.t_reached          # no right-hand side past 300 s succeeded
+    assert res.message == f"interrupted at t = {res.t_reached:.6g} s"

@@ -26,6 +26,7 @@ from flexfmu.config import (
     spacecraft_from_dict,
 )
 from flexfmu.config import loader as loader_mod
+from flexfmu.orbit import R_EARTH
 
 DATA = Path(__file__).parent / "data"
 
@@ -89,8 +90,8 @@ speed = 100.0
 
 [[points]]
 name = "tip"
-member = "B1"
-position = [10.0, 0.0, 0.0]
+member = "B2"
+position = [2.0, 0.0, 0.0]
 
 [orbit]
 altitude = 500e3
@@ -171,8 +172,8 @@ def test_valid_two_member_file_values_land_in_the_right_fields(tmp_path):
     (w,) = sc.wheels
     assert (w.name, w.axis, w.inertia, w.speed, w.mode) == ("W1", (0.0, 1.0, 0.0), 0.05, 100.0, "torque")
     (pt,) = sc.points
-    assert (pt.name, pt.member, pt.position) == ("tip", "B1", (10.0, 0.0, 0.0))
-    assert sc.orbit == OrbitSpec(altitude=500e3, eccentricity=0.01)
+    assert (pt.name, pt.member, pt.position) == ("tip", "B2", (2.0, 0.0, 0.0))
+    assert sc.orbit == OrbitSpec(altitude=500e3, eccentricity=0.01, body_radius=R_EARTH)
     assert sc.initial.pitch == 0.02 and sc.initial.yaw_rate == 1e-4 and sc.initial.roll == 0.0
     assert sc.options.stiffening is False and sc.options.gravity is True and sc.options.quadrature == 16
 
@@ -187,7 +188,7 @@ def test_defaults_of_a_minimal_file():
     """))
     assert sc.name == "spacecraft"  # no file stem for a string
     assert sc.orientation == "in-plane" and sc.description == ""
-    assert sc.orbit == OrbitSpec(period=5400.0)  # [orbit] absent
+    assert sc.orbit == OrbitSpec(period=5400.0, body_radius=R_EARTH)  # [orbit] absent: the Earth's surface
     assert sc.initial == config.Initial() and sc.options == config.Options()
     (m,) = sc.members
     assert m.parent == CENTRAL and m.length == 2.0 and isinstance(m.length, float)
@@ -591,7 +592,7 @@ def test_overrides_set_values(tmp_path):
     sc = load_spacecraft(path, overrides={
         "B1.deploy.enabled": "false",
         "B1.deploy.duration": "200",
-        "B1.tip_y": "0.25",
+        "B1.tip_y": "0.15",
         "B1.damping_ratio": "1e-3",
         "B2.joint.stiffness": "42",
         "B2.tip_z": -0.1,
@@ -606,7 +607,7 @@ def test_overrides_set_values(tmp_path):
     assert b1.deploy.enabled is False and b1.deploy.duration == 200.0
     assert b1.deploy.from_length == 2.0  # untouched keys stay
     assert b1.initial_length() == b1.deploy.from_length  # a disabled profile stays at "from"
-    assert b1.initial_tip == (0.25, 0.0)
+    assert b1.initial_tip == (0.15, 0.0)
     assert b1.damping_ratio == pytest.approx(1e-3)
     assert b2.joint.stiffness == 42.0 and b2.joint.type == "hinge"
     assert b2.initial_tip == (0.0, -0.1)
@@ -617,8 +618,8 @@ def test_overrides_set_values(tmp_path):
 
 
 def test_override_orbit_without_orbit_table_and_size_replacement():
-    sc = loads_spacecraft(minimal(), overrides={"orbit.eccentricity": "0.1"})
-    assert sc.orbit == OrbitSpec(period=5400.0, eccentricity=0.1)
+    sc = loads_spacecraft(minimal(), overrides={"orbit.eccentricity": "0.01"})
+    assert sc.orbit == OrbitSpec(period=5400.0, eccentricity=0.01, body_radius=R_EARTH)
     sc = loads_spacecraft(minimal(extra="[orbit]\nperiod = 6000\n"), overrides={"orbit.altitude": "7e5"})
     assert sc.orbit.altitude == 7e5 and sc.orbit.period is None
 
@@ -666,7 +667,8 @@ def test_central_beam_overrides():
         length = 20.0
         mass_per_length = 2.0
         EI_y = 100.0
-        modes = { y = 1 }
+        EI_z = 100.0
+        modes = { y = 1, z = 1 }
     """)
     sc = loads_spacecraft(text, overrides={"Bc.tip_y": "0.3", "Bc.tip_z": "0.1", "Bc.damping_ratio": "0.02"})
     assert sc.central.beam.initial_tip == (0.3, 0.1) and sc.central.beam.damping_ratio == 0.02

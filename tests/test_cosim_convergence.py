@@ -27,7 +27,8 @@ STEPS = (16.0, 8.0, 4.0)
 
 @pytest.fixture(scope="module")
 def reference():
-    craft = load_spacecraft("sfu", overrides={"orbit.eccentricity": 0.1})
+    # the orbit of X1's orbit FMU (period 6600 s, e = 0.1: perigee 466 km above the Earth)
+    craft = load_spacecraft("sfu", overrides={"orbit.period": "6600", "orbit.eccentricity": "0.1"})
     return simulate(build(craft), craft.orbit.to_orbit(), STOP, output_interval=STEPS[0])
 
 

@@ -195,6 +195,93 @@ def test_ctrl_c_stops_cleanly_with_results_so_far():
 
     m = GaussSeidel({"A": MassA(), "B": Interrupting()}, CONNS, base_step=0.1, stop_time=2.0, record=["A.x1"])
     m.run()
-    assert m.status == "stopped" and "interrupted at t = 0.3" in m.message
+    assert m.status == "interrupted" and "interrupted at t = 0.3" in m.message
     t, Y = m.recording.arrays()
     assert t[-1] == pytest.approx(0.3) and Y.shape == (4, 1)
+
+
+def test_sigint_is_deferred_to_the_end_of_the_step():
+    """A Ctrl-C (SIGINT) arriving inside a unit's step does not raise there: the step
+    completes, its state is recorded, and the run ends interrupted at its end time."""
+    import os
+    import signal
+
+    class Signalling(MassB):
+        def advance(self, t, h):
+            if abs(t - 0.3) < 1e-9:
+                os.kill(os.getpid(), signal.SIGINT)     # the handler runs here, inside the step
+            super().advance(t, h)
+
+    m = GaussSeidel({"A": MassA(), "B": Signalling()}, CONNS, base_step=0.1, stop_time=2.0, record=["A.x1"])
+    m.run()
+    assert m.status == "interrupted" and m.message == "interrupted at t = 0.4 s"
+    t, Y = m.recording.arrays()
+    assert t[-1] == pytest.approx(0.4) and Y.shape == (5, 1)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler      # handler restored
+
+
+def test_a_stop_time_between_ticks_ends_with_a_shorter_last_step():
+    """1.05 s with 0.1 s steps: ten whole ticks, then one of 0.05 s ending exactly at 1.05 s
+    (not rounded up to 1.1 s); the coupling error stays that of the 0.1 s grid."""
+    m = _run(GaussSeidel, 0.1, T=1.05, extrapolation=1)
+    assert m.status == "finished" and m.end_tick == 11 and m.tail == pytest.approx(0.05, rel=1e-12)
+    t, Y = m.recording.arrays()
+    assert t[-1] == 1.05 and t[-2] == pytest.approx(1.0) and len(t) == 12
+    assert np.abs(Y[-1] - _exact(1.05)[[0, 2]]).max() < 0.02
+
+
+def test_a_slow_units_last_step_is_cut_at_the_stop_time():
+    m = _run(GaussSeidel, 0.1, T=1.0, rates={"B": 4})          # B at ticks 0, 4, 8; the last 2 ticks long
+    assert m.stats.steps_per_unit == {"A": 10, "B": 3} and m.unit_tick["B"] == 10
+    assert m.units["B"].t == pytest.approx(1.0)
+
+
+def test_adaptive_steps_land_on_the_record_times():
+    ad = Adaptive(rtol=0.0, atol=1e-4, min_ticks=1, max_ticks=64)
+    m = _run(GaussSeidel, 0.001, T=2.0, adaptive=ad, extrapolation=1, record_every=250)
+    assert m.status == "finished"
+    t, Y = m.recording.arrays()
+    assert t == pytest.approx(np.arange(0.0, 2.0001, 0.25), abs=1e-12)     # every 250 ticks, exactly
+    assert m.stats.accepted < 2000 / 4 and m.stats.clipped >= 1
+    ref = np.array([_exact(ti)[[0, 2]] for ti in t])
+    assert np.abs(Y - ref).max() < 0.02
+
+
+class _Discard(Exception):
+    status = 2                      # fmi2Discard, as fmpy's FMICallException carries it
+
+
+class TumblingA(MassA):
+    """A that refuses (fmi2Discard, in the words of the flexfmu spacecraft FMU) a step that
+    ends with |v1| beyond its limit; its state is then at the step's end."""
+
+    def __init__(self, limit):
+        super().__init__()
+        self.limit = limit
+
+    def advance(self, t, h):
+        super().advance(t, h)
+        if abs(self.values["v1"]) > self.limit:
+            raise UnitError(self.name, t, "fmi2DoStep failed: status 2 (discard).; FMU log: A: tumbling: "
+                            f"|v1| = {abs(self.values['v1']):.6g} rad exceeds tumble_limit = {self.limit} rad "
+                            f"at t = {t + h:.9g} s") from _Discard()
+
+
+@pytest.mark.parametrize("algo", [GaussSeidel, Jacobi])
+def test_a_units_own_tumble_limit_gives_tumbled_at_the_true_time(algo):
+    m = algo({"A": TumblingA(1.5), "B": MassB()}, CONNS, base_step=0.01, stop_time=4.0, record=["A.v1", "B.x2"])
+    m.run()
+    assert m.status == "tumbled" and "exceeds tumble_limit = 1.5" in m.message
+    t, Y = m.recording.arrays()
+    assert abs(Y[-1, 0]) > 1.5 and np.all(np.abs(Y[:-1, 0]) <= 1.5)     # the row holds the tumbled state ...
+    assert t[-1] == pytest.approx(0.19, abs=0.03)                        # |v1| of the exact solution: 1.5 at 0.19 s
+    assert f"tumbled at t = {t[-1]:.9g} s" in m.message                  # ... at its own time
+    assert m.stats.steps_per_unit["A"] == m.stats.steps_per_unit["B"] == m.tick    # B finished the exchange
+
+
+def test_a_stop_condition_and_a_unit_tumble_in_one_step_give_one_verdict():
+    m = GaussSeidel({"A": TumblingA(1.5), "B": MassB()}, CONNS, base_step=0.01, stop_time=4.0, record=["A.v1"],
+                    stop_conditions=[StopCondition(Port.parse("A.v1"), 1.4999999, verdict="stopped")])
+    m.run()
+    # the unit's tumble and the "stopped" condition fire in the same step: the tumble wins
+    assert m.status == "tumbled" and m.message.startswith("tumbled at t = ") and "A: |v1| = " in m.message

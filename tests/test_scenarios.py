@@ -99,10 +99,12 @@ def test_scenario(path, fmu_dir, tmp_path):
 def _check_eccentric(sc, d, craft):
     from flexfmu.simulate import simulate
 
-    orb = KeplerOrbit.from_period(5400.0, e=0.1)
+    par = next(f.parameters for f in sc.fmus if f.fmu == "orbit")      # the orbit FMU's own orbit
+    period, e = float(par["period"]), float(par["eccentricity"])
+    assert e >= 0.05
     model = build(craft)
-    ref = simulate(model, orb, T_SFU, output_interval=1.0)
-    circ = simulate(model, KeplerOrbit.from_period(5400.0), T_SFU, output_interval=1.0)
+    ref = simulate(model, KeplerOrbit.from_period(period, e=e), T_SFU, output_interval=1.0)
+    circ = simulate(model, KeplerOrbit.from_period(period), T_SFU, output_interval=1.0)
     err = np.abs(d["sc.pitch"] - ref.column("pitch")).max()
     effect = np.abs(ref.column("pitch") - circ.column("pitch")).max()
     assert effect > 1e-6                     # the eccentricity matters ...

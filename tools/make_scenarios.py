@@ -119,8 +119,10 @@ def main():
         write(f"B8-sfu-retrieve-B2-only-{orient}", f"SFU: asymmetric retrieval, B2 9.7 -> 3 m in 10 min while B1 "
               f"stays deployed; {orient}; 0.5 orbit (study B8)", "sfu", SFU_REC,
               {**hold, **retract("B2", minutes=10)}, o=o)
-    write("X1-sfu-deploy-eccentric-orbit", "SFU: B1 deployment on an eccentric orbit (e = 0.1, period 5400 s) driven "
-          "by the orbit FMU; 0.5 orbit", "sfu", SFU_REC, ecc=0.1)
+    # e = 0.1 needs a = 7.6e6 m (period 6600 s) for a perigee above the Earth (466 km altitude);
+    # at the SFU's own 5400 s the perigee would be 391 km below the surface
+    write("X1-sfu-deploy-eccentric-orbit", "SFU: B1 deployment on an eccentric orbit (e = 0.1, period 6600 s, "
+          "perigee altitude 466 km) driven by the orbit FMU; 0.5 orbit", "sfu", SFU_REC, period=6600.0, ecc=0.1)
     closed_loop()
     write("X4-sfu-deploy-out-of-plane-disturbed", "SFU: B2 (out-of-plane symmetric deployment) started from 0.01 rad "
           "in pitch, roll and yaw: the out-of-plane orientation is unstable and the libration grows; 0.5 orbit",

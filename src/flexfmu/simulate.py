@@ -1,25 +1,34 @@
 """Monolithic simulation: the reference that co-simulation results are compared with.
 
-Integrates the equations of :mod:`flexfmu.dynamics.eom` with scipy's
-``solve_ivp`` (default DOP853, rtol 1e-9 and per-component absolute
-tolerances, docs/model.md "Integration"), piecewise between the breakpoints
-of the deployment profiles; where a constant-velocity profile starts or stops
-the velocities jump by the momentum-conserving impulse of
-:func:`flexfmu.dynamics.invariants.velocity_jump`.  Solver failure is data:
-the result carries ``status`` and ``message`` and everything up to the
-failure.
+Integrates the equations of :mod:`flexfmu.dynamics.eom` with scipy's ODE
+solvers (default DOP853, rtol 1e-9 and per-component absolute tolerances,
+docs/model.md "Integration"), piecewise between the breakpoints of the
+deployment profiles; where a constant-velocity profile starts or stops the
+velocities jump by the momentum-conserving impulse of
+:func:`flexfmu.dynamics.invariants.velocity_jump`.
+
+The solver is stepped here (not through ``solve_ivp``) so that samples are
+taken as soon as a step passes them and handed in chunks to an optional
+``sink`` (e.g. a :class:`CsvWriter`), and so that a stop request
+(``should_stop``, e.g. a :class:`SigintFlag`) is honoured between two steps.
+Solver failure is data: the result carries ``status``, ``message``,
+``warnings`` and everything computed up to the failure.
 """
 from __future__ import annotations
 
 import csv
+import io
 import math
+import signal
+import threading
 import time as _time
-from dataclasses import dataclass
+import warnings as _warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Optional
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, OdeSolver, Radau
 
 from .config.model import Spacecraft
 from .dynamics.attitude import dcm_to_quat, euler_rate_matrix, euler_to_dcm
@@ -30,12 +39,25 @@ from .dynamics.outputs import evaluate_outputs, output_specs
 from .dynamics.structure import SystemModel, build
 from .orbit import KeplerOrbit
 
+METHODS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
+# explicit methods: (stability bound |h omega| on the imaginary axis, right-hand sides per step),
+# the bound from each tableau's stability function |R(i y)| <= 1 (scipy's A, B coefficients)
+EXPLICIT = {"RK23": (1.73, 3), "RK45": (1.0, 6), "DOP853": (5.96, 12)}
+MAX_STOP_TIME = 1e9            # s (31.7 years): beyond, a typo rather than a study
+MIN_STOP_TIME = 1e-6           # s
+MAX_SAMPLES = 10_000_000       # rows: ~ 4 GB of outputs for pmc
+MIN_RTOL = 100 * np.finfo(float).eps   # scipy's floor: below it the solvers clamp silently
+STATUS_NAMES = {0: "completed", -1: "failed", -2: "interrupted"}
+
 
 @dataclass
 class SimulationResult:
     """Outputs ``y`` (len(t), len(names)) at times ``t`` [s]; ``states`` the raw
     state vectors; ``status`` 0 success, -1 integration failure, -2 interrupted
-    (Ctrl-C): the samples computed before are kept."""
+    (Ctrl-C): the samples computed before are kept.  ``t_reached`` [s] the time
+    the integration got to, ``samples_planned`` the number of samples asked
+    for, ``warnings`` everything worth a look (clamped tolerance, stiffness,
+    solver warnings, samples not computed)."""
 
     t: np.ndarray
     y: np.ndarray
@@ -46,10 +68,18 @@ class SimulationResult:
     message: str = "completed"
     wall_time: float = 0.0
     n_rhs: int = 0
+    warnings: list = field(default_factory=list)
+    t_reached: float = 0.0
+    samples_planned: int = 0
 
     @property
     def success(self) -> bool:
         return self.status == 0
+
+    @property
+    def verdict(self) -> str:
+        """'completed', 'failed' or 'interrupted'."""
+        return STATUS_NAMES.get(self.status, "failed")
 
     def column(self, name: str) -> np.ndarray:
         try:
@@ -58,16 +88,84 @@ class SimulationResult:
             raise KeyError(f"no output named {name!r}; known: {self.names}") from None
 
     def write_csv(self, path: Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open("w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(["time"] + self.names)
-            for ti, row in zip(self.t, self.y):
-                w.writerow([repr(float(ti))] + [repr(float(v)) for v in row])
-        return path
+        with CsvWriter(path, self.names) as w:
+            w.write(self.t, self.y)
+        return Path(path)
 
 
+# --------------------------------------------------------------------------- checks
+def check_times(stop_time, output_interval=None, *, stop_name: str = "stop_time",
+                interval_name: str = "output_interval") -> tuple[float, float]:
+    """(stop_time, interval) [s] validated: finite, positive, within
+    [MIN_STOP_TIME, MAX_STOP_TIME], interval <= stop_time and at most
+    MAX_SAMPLES samples.  The interval defaults to stop_time / 500.
+    Raises ValueError naming the argument (``stop_name``, ``interval_name``)."""
+    try:
+        stop = float(stop_time)
+    except (TypeError, ValueError):
+        raise ValueError(f"{stop_name} must be a number of seconds, got {stop_time!r}") from None
+    if not math.isfinite(stop) or stop <= 0:
+        raise ValueError(f"{stop_name} must be a finite number of seconds > 0, got {stop_time!r}")
+    if not MIN_STOP_TIME <= stop <= MAX_STOP_TIME:
+        raise ValueError(f"{stop_name} = {stop:g} s is outside [{MIN_STOP_TIME:g}, {MAX_STOP_TIME:g}] s")
+    if output_interval is None:
+        return stop, stop / 500.0
+    try:
+        dt = float(output_interval)
+    except (TypeError, ValueError):
+        raise ValueError(f"{interval_name} must be a number of seconds, got {output_interval!r}") from None
+    if not math.isfinite(dt) or dt <= 0:
+        raise ValueError(f"{interval_name} must be a finite number of seconds > 0, got {output_interval!r}")
+    if dt > stop:
+        raise ValueError(f"{interval_name} = {dt:g} s is longer than {stop_name} = {stop:g} s")
+    if stop / dt > MAX_SAMPLES:
+        raise ValueError(f"{interval_name} = {dt:g} s gives {stop / dt:.3g} samples in {stop:g} s, more than "
+                         f"{MAX_SAMPLES:,}: choose a longer interval")
+    return stop, dt
+
+
+def check_solver(method, rtol, atol, *, method_name: str = "method", rtol_name: str = "rtol",
+                 atol_name: str = "atol") -> tuple[type, float, list]:
+    """(solver class, rtol used, warnings): a known method (a name of METHODS or an
+    OdeSolver subclass), 0 < rtol < 1 (below
+    MIN_RTOL it is raised to MIN_RTOL with a warning, as scipy would silently),
+    finite atol >= 0.  Raises ValueError naming the argument."""
+    if isinstance(method, type) and issubclass(method, OdeSolver):     # as solve_ivp takes it
+        cls = method
+    else:
+        cls = METHODS.get(method) if isinstance(method, str) else None
+    if cls is None:
+        raise ValueError(f"{method_name} {method!r} is not one of {', '.join(METHODS)}")
+    notes = []
+    try:
+        r = float(rtol)
+        a = float(atol)
+    except (TypeError, ValueError):
+        raise ValueError(f"{rtol_name} and {atol_name} must be numbers, got {rtol!r}, {atol!r}") from None
+    if not (math.isfinite(r) and 0 < r < 1):
+        raise ValueError(f"{rtol_name} must be a number in (0, 1), got {rtol!r}")
+    if not (math.isfinite(a) and a >= 0):
+        raise ValueError(f"{atol_name} must be a finite number >= 0, got {atol!r}")
+    if r < MIN_RTOL:
+        notes.append(f"{rtol_name} = {r:g} is below the solvers' floor 100 eps; {MIN_RTOL:.3g} was used")
+        r = MIN_RTOL
+    return cls, r, notes
+
+
+def sample_times(stop_time: float, interval: float) -> np.ndarray:
+    """0, dt, 2 dt, ... up to ``stop_time`` [s], which always ends the grid: a
+    shorter last interval rather than a lost final state.  A last multiple within
+    round-off (1e-9 dt) of ``stop_time`` is taken as ``stop_time`` itself."""
+    n = int(math.floor(stop_time / interval + 1e-9))
+    t = np.arange(n + 1, dtype=float) * interval
+    if stop_time - t[-1] > 1e-9 * interval:
+        t = np.append(t, stop_time)
+    else:
+        t[-1] = stop_time
+    return t
+
+
+# --------------------------------------------------------------------------- model helpers
 def initial_state(model: SystemModel, orbit: KeplerOrbit) -> np.ndarray:
     """State vector at t = 0 from the spacecraft's initial libration (Euler
     angles and their rates relative to O), modal and wheel initial values."""
@@ -112,77 +210,437 @@ def deployment_breakpoints(model: SystemModel, stop_time: float) -> list[tuple[f
     return sorted(out.items())
 
 
+def _modes(model: SystemModel, orbit: KeplerOrbit, t: float, x: np.ndarray):
+    """(w2 [rad^2/s^2], V, M) of K v = w^2 M v at time ``t`` [s], M the elastic mass with the
+    attitude free (M_pp - M_wp^T J^-1 M_wp); None for a rigid model or a mass matrix
+    that is not positive definite (no estimate rather than a wrong one)."""
+    import scipy.linalg as sla
+
+    from .dynamics.eom import evaluate, stiffness_damping
+
+    if model.layout.n == 0:
+        return None
+    _, thd, _, _, n2 = orbit.state_scalar(t)
+    _, _, (_, mt, _, _, _) = evaluate(model, t, x, Inputs.zero(model), thd, n2)
+    K, _ = stiffness_damping(model, lengths_at(model, t)[0] if model.deploying else None)
+    M = mt.M_pp - mt.M_wp.T @ np.linalg.solve(mt.J, mt.M_wp)
+    try:
+        w2, V = sla.eigh(0.5 * (K + K.T), 0.5 * (M + M.T))
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    return np.maximum(w2, 0.0), V, M
+
+
+def _dominant(V: np.ndarray, M: np.ndarray, i: int, names: list) -> list:
+    """Coordinates carrying at least half the largest kinetic-energy share of mode ``i``
+    (all of them when symmetric members share a mode: no round-off tie decides)."""
+    share = np.abs(V[:, i] * (M @ V[:, i]))
+    return [n for n, s in zip(names, share) if s >= 0.5 * share.max()]
+
+
+def natural_frequencies(model: SystemModel, orbit: KeplerOrbit, t: float = 0.0,
+                        x: Optional[np.ndarray] = None) -> list[tuple[float, list]]:
+    """(frequency [Hz], dominant coordinate names) of the elastic modes at time ``t`` [s]
+    (attitude free, see :func:`_modes`), increasing; empty when there is no estimate."""
+    x = initial_state(model, orbit) if x is None else x
+    m = _modes(model, orbit, t, x)
+    if m is None:
+        return []
+    w2, V, M = m
+    names = [c.name for c in model.layout.coordinates]
+    return [(math.sqrt(w) / (2 * math.pi), _dominant(V, M, i, names)) for i, w in enumerate(w2)]
+
+
+def _where(coords: list, model: SystemModel) -> str:
+    """'B1.z1, B2.z1 (members B1, B2)'."""
+    members = list(dict.fromkeys(c.member for c in model.layout.coordinates if c.name in coords))
+    return f"{', '.join(coords)} (member{'s' if len(members) > 1 else ''} {', '.join(members)})"
+
+
+# an oscillation excited to 1e-4 .. 1e-2 m at rtol 1e-9 costs DOP853 7 .. 18 steps a period (sfu, pmc), Radau more
+STEPS_PER_PERIOD = 10
+EXCITED = 1e4             # x the elastic tolerance 100 atol [m]: an amplitude above it is resolved, not damped
+QUIET_WALL = 60.0         # s: a run estimated to take longer because of one mode earns a warning
+STEP_OVERHEAD = 1.5       # a solver step costs ~1 .. 2 x its right-hand sides (sfu, pmc with DOP853)
+
+
+def rhs_seconds(model: SystemModel, orbit: KeplerOrbit, x: np.ndarray, calls: int = 5) -> float:
+    """Wall time [s] of one right-hand side on this machine (best of ``calls``, after a first
+    call that may compile)."""
+    u = Inputs.zero(model)
+    _, thd, _, _, n2 = orbit.state_scalar(0.0)
+    derivative(model, 0.0, x, u, thd, n2)
+    best = math.inf
+    for _ in range(calls):
+        t0 = _time.perf_counter()
+        derivative(model, 0.0, x, u, thd, n2)
+        best = min(best, _time.perf_counter() - t0)
+    return best
+
+
+def stiffness_warning(model: SystemModel, orbit: KeplerOrbit, stop_time: float, method: str,
+                      atol: float = 1e-12, x0: Optional[np.ndarray] = None,
+                      rhs_cost: Optional[float] = None) -> Optional[str]:
+    """A warning, naming the mode's coordinate and member, when the model's highest natural
+    frequency makes the run take longer than QUIET_WALL (``rhs_cost`` [s] per right-hand
+    side, measured when not given):
+
+    - excited at t = 0 (modal amplitude above EXCITED x the elastic tolerance 100 atol
+      [m]): every method must resolve it, ~STEPS_PER_PERIOD steps a period;
+    - otherwise, for an explicit ``method``: its stability bound on the step (frequencies
+      at t = 0, the deployment breakpoints and ``stop_time``); an implicit method (Radau,
+      LSODA) need not resolve the mode.
+    """
+    x = initial_state(model, orbit) if x0 is None else np.asarray(x0, float)
+    lay = model.layout
+    m0 = _modes(model, orbit, 0.0, x)
+    if m0 is None:
+        return None
+    w2, V, M = m0
+    names = [c.name for c in lay.coordinates]
+    kinds = {c.name: c.kind for c in lay.coordinates}
+    bound, stages = EXPLICIT.get(method, (None, 12))
+    cost = [rhs_cost]
+
+    def wall(steps: float) -> float:
+        if cost[0] is None:
+            cost[0] = rhs_seconds(model, orbit, x)
+        return steps * stages * STEP_OVERHEAD * cost[0]
+
+    q = V.T @ (M @ x[lay.p])                    # modal coordinates (V is M-orthonormal)
+    qd = V.T @ (M @ x[lay.p_dot])
+    for i in reversed(range(w2.size)):
+        w = math.sqrt(w2[i])
+        if w == 0.0:
+            break
+        steps = stop_time * w / (2 * math.pi) * STEPS_PER_PERIOD
+        if steps < 1000 or wall(steps) <= QUIET_WALL:
+            break                                # the lower modes are cheaper still
+        amp = math.hypot(q[i], qd[i] / w) * float(np.abs(V[:, i]).max())      # [m] or [rad]
+        if amp > EXCITED * 100 * atol:
+            coords = _dominant(V, M, i, names)
+            unit = "rad" if kinds[coords[0]] in ("hinge", "torsion") else "m"
+            who = ", ".join(dict.fromkeys(c.member for c in lay.coordinates if c.name in coords))
+            return (f"expensive: a mode of {_where(coords, model)} at {w / (2 * math.pi):.3g} Hz is excited at "
+                    f"t = 0 (amplitude {amp:.2g} {unit}): every method must resolve it, at least {steps:.2g} "
+                    f"steps (~{STEPS_PER_PERIOD} a period, ~{_duration(wall(steps))} here) for {stop_time:g} s. "
+                    f"Reduce the initial deflection, the stiffness or the modes of {who}, or shorten the run")
+    if bound is None:
+        return None
+    times = sorted({0.0, stop_time, *[b for b, _ in deployment_breakpoints(model, stop_time)]})
+    best = max((fc for t in times for fc in natural_frequencies(model, orbit, t, x)), default=None)
+    if best is None or best[0] <= 0:
+        return None
+    f, coords = best
+    h = bound / (2 * math.pi * f)
+    steps = stop_time / h
+    if steps < 1000 or wall(steps) <= QUIET_WALL:
+        return None
+    return (f"stiff: a mode of {_where(coords, model)} at {f:.3g} Hz; the "
+            f"explicit {method} is stable only with steps below {h:.2g} s: at least {steps:.2g} steps "
+            f"(~{_duration(wall(steps))} here) for {stop_time:g} s. That mode is not excited at t = 0: "
+            f"an implicit method need not resolve it, use method Radau or LSODA (--method Radau)")
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.2g} h"
+
+
+# --------------------------------------------------------------------------- writing and interrupting
+class CsvWriter:
+    """results.csv written as the run goes: a header, then rows appended and
+    flushed per chunk, so the file is valid (whole rows) after every chunk."""
+
+    def __init__(self, path: Path, names: list):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.rows = 0
+        self._f = self.path.open("w", newline="")
+        self._write_rows([["time"] + list(names)])
+
+    def _write_rows(self, rows) -> None:
+        buf = io.StringIO()
+        csv.writer(buf).writerows(rows)
+        self._f.write(buf.getvalue())           # one write per chunk: no half rows on a crash
+        self._f.flush()
+
+    def write(self, t: np.ndarray, y: np.ndarray) -> None:
+        """Append rows (time [s], outputs); usable as ``simulate(..., sink=writer.write)``."""
+        self._write_rows([repr(float(ti))] + [repr(float(v)) for v in row] for ti, row in zip(t, y))
+        self.rows += len(t)
+
+    def close(self) -> None:
+        if not self._f.closed:
+            self._f.close()
+
+    def __enter__(self) -> "CsvWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class SigintFlag:
+    """While active (``with SigintFlag() as stop:``), Ctrl-C (SIGINT) only sets a flag,
+    read by calling the object (``simulate(..., should_stop=stop)``), so no
+    KeyboardInterrupt is raised inside compiled code or scipy (where it surfaces as
+    SystemError).  A second Ctrl-C raises KeyboardInterrupt as usual, an escape
+    from a hang.  The previous handler is restored on exit.  Outside the main
+    thread signals cannot be caught, and an ignored SIGINT stays ignored: the
+    flag then stays unset."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._old = None
+
+    def _handler(self, signum, frame) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __call__(self) -> bool:
+        return self.requested
+
+    def __enter__(self) -> "SigintFlag":
+        if threading.current_thread() is threading.main_thread():
+            if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+                return self                     # ignored by our parent (nohup, `cmd &`): stays ignored
+            self._old = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+            self._old = None
+
+
+def is_interrupt(e: BaseException) -> bool:
+    """A KeyboardInterrupt, or an error it caused (numba's dispatcher and C
+    extensions turn a KeyboardInterrupt raised inside them into SystemError)."""
+    seen = set()
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
+
+
+class _Stop(Exception):
+    """Raised inside the stepping loop when a stop is requested."""
+
+
+# --------------------------------------------------------------------------- the integration
 def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
              output_interval: Optional[float] = None, rtol: float = 1e-9, atol: float = 1e-12,
              method: str = "DOP853", inputs: Optional[Inputs] = None,
              x0: Optional[np.ndarray] = None,
-             progress: Optional[Callable[[float], None]] = None) -> SimulationResult:
+             progress: Optional[Callable[[float], None]] = None,
+             sink: Optional[Callable[[np.ndarray, np.ndarray], None]] = None,
+             should_stop: Optional[Callable[[], bool]] = None,
+             warn: Optional[Callable[[str], None]] = None,
+             flush_every: float = 0.5) -> SimulationResult:
     """Integrate from 0 to ``stop_time`` [s] and sample the outputs every
-    ``output_interval`` [s] (default stop_time / 500)."""
-    if not (math.isfinite(stop_time) and stop_time > 0):
-        raise ValueError(f"stop_time must be a finite number > 0, got {stop_time!r}")
-    dt = output_interval if output_interval is not None else stop_time / 500.0
-    if not (math.isfinite(dt) and dt > 0):
-        raise ValueError(f"output_interval must be a finite number > 0, got {output_interval!r}")
+    ``output_interval`` [s] (default stop_time / 500), always including
+    ``stop_time`` (a shorter last interval).
+
+    ``progress(fraction)`` is called after every solver step; ``sink(t, y)``
+    receives the samples in chunks as they are computed (at least every
+    ``flush_every`` s of wall time, and at the end); ``should_stop()`` is polled
+    between steps: True ends the run as interrupted (status -2).  ``warn(text)``
+    is called with each warning as it arises (they are also in the result).
+    A KeyboardInterrupt during the run also ends it as interrupted.
+    Raises ValueError on bad times, method or tolerances, before any work.
+    """
+    stop_time, dt = check_times(stop_time, output_interval)
+    solver_cls, rtol, notes = check_solver(method, rtol, atol)
     u = inputs if inputs is not None else Inputs.zero(model)
-    t_out = np.arange(0.0, stop_time + 0.5 * dt, dt)
-    t_out[-1] = min(t_out[-1], stop_time)
     x = initial_state(model, orbit) if x0 is None else np.array(x0, float)
+    if x.shape != (model.layout.size,):
+        raise ValueError(f"x0 must have {model.layout.size} components (layout {model.layout.names}), "
+                         f"got shape {x.shape}")
+    t_out = sample_times(stop_time, dt)
+    warnings_: list[str] = []
+
+    def note(text: str) -> None:
+        warnings_.append(text)
+        if warn is not None:
+            warn(text)
+
+    for text in notes:
+        note(text)
+    hint = stiffness_warning(model, orbit, stop_time, solver_cls.__name__, atol, x)
+    if hint:
+        note(hint)
+
     atol_v = absolute_tolerances(model, atol)
     orbit_at = orbit.state_scalar
     counter = [0]
 
+    rhs_failures: list[str] = []
+    nan = np.full(x.size, np.nan)
+
     def rhs(t, y):
         counter[0] += 1
+        # a trial stage of an oversized step can overflow: NaN makes the solver reject the step and
+        # shrink it, where an exception from the equations would end the run
+        if not np.isfinite(y).all():
+            return nan
         _, thd, _, _, n2 = orbit_at(t)
-        return derivative(model, t, y, u, thd, n2)[0]
+        try:
+            return derivative(model, t, y, u, thd, n2)[0]
+        except (np.linalg.LinAlgError, ZeroDivisionError, FloatingPointError) as e:
+            rhs_failures.append(f"{type(e).__name__} at t = {t:.6g} s: {e}")
+            return nan
 
+    sampler = _Sampler(t_out, model, orbit, u, sink, flush_every)
+    fine, jumps = _segments(model, stop_time)
+    status, message = 0, "completed"
+    t_reached = 0.0
+    wall0 = _time.perf_counter()
+    with _warnings.catch_warnings(record=True) as caught:
+        try:
+            for a, b in zip(fine[:-1], fine[1:]):
+                last = b == fine[-1]
+                if a in jumps:
+                    eps = 1e-9 * max(1.0, abs(a))
+                    x = velocity_jump(model, a, x, lengths_at(model, a - eps), lengths_at(model, a + eps))
+                sampler.at_start(a, x)
+                solver = solver_cls(rhs, a, x, b, rtol=rtol, atol=atol_v)
+                while solver.status == "running":
+                    if should_stop is not None and should_stop():
+                        raise _Stop
+                    msg = solver.step()
+                    if solver.status == "failed":
+                        why = (f"; the equations failed {len(rhs_failures)} times, last {rhs_failures[-1]}"
+                               if rhs_failures else "")
+                        status, message = -1, f"integration failed at t = {solver.t:.6g} s: {msg}{why}"
+                        break
+                    if not np.all(np.isfinite(solver.y)):
+                        status, message = -1, f"integration failed at t = {solver.t:.6g} s: the state is not finite"
+                        break
+                    sampler.after_step(solver, b, last)
+                    t_reached = solver.t
+                    if progress is not None:
+                        progress(min(t_reached / stop_time, 1.0))
+                if status:
+                    break
+                x = solver.y
+        except _Stop:
+            status, message = -2, f"interrupted at t = {t_reached:.6g} s"
+        except (KeyboardInterrupt, SystemError) as e:
+            if not is_interrupt(e):
+                raise
+            status, message = -2, f"interrupted at t = {t_reached:.6g} s"
+        sampler.emit()
+    _report_python_warnings(caught, note)
+    t_all, Y, X = sampler.arrays()
+    if t_all.size < t_out.size:
+        note(f"{t_out.size - t_all.size} of {t_out.size} planned samples not computed: the run ended at "
+             f"t = {t_reached:.6g} s" + (f", the last sample is at t = {t_all[-1]:.6g} s" if t_all.size else ""))
+    if status == 0 and warnings_:
+        message = f"completed with {len(warnings_)} warning{'s' if len(warnings_) > 1 else ''}"
+    return SimulationResult(t_all, Y, sampler.names, sampler.units, X, status, message,
+                            _time.perf_counter() - wall0, counter[0], warnings_, t_reached, t_out.size)
+
+
+def _segments(model: SystemModel, stop_time: float) -> tuple[list, set]:
+    """(edges, jumps): the solver restarts at every edge; ``jumps`` the edges where the
+    deploying velocities jump.  Segments end at the deployment breakpoints; long ones
+    are cut into 50 pieces per run (kept from the earlier driver: the step sequences,
+    hence the results, are unchanged)."""
     bps = deployment_breakpoints(model, stop_time)
-    # segments end at the breakpoints; long segments are cut into chunks of at most 1/50 of
-    # the run so that progress is reported and an interruption keeps what was computed
     chunk = stop_time / 50.0
     edges = sorted({0.0, stop_time, *[b for b, _ in bps]})
     fine = [edges[0]]
     for a, b in zip(edges[:-1], edges[1:]):
         k = max(1, int(np.ceil((b - a) / chunk - 1e-9)))
         fine += [a + (b - a) * (i + 1) / k for i in range(k - 1)] + [b]
-    jumps = {b for b, j in bps if j}
-    ts, xs = [], []
-    status, message = 0, "completed"
-    wall0 = _time.perf_counter()
-    try:
-        for a, b in zip(fine[:-1], fine[1:]):
-            if a in jumps:
-                eps = 1e-9 * max(1.0, abs(a))
-                x = velocity_jump(model, a, x, lengths_at(model, a - eps), lengths_at(model, a + eps))
-            sel = t_out[(t_out >= a) & (t_out < b)] if b < stop_time else t_out[t_out >= a]
-            sol = solve_ivp(rhs, (a, b), x, method=method, rtol=rtol, atol=atol_v, dense_output=True)
-            if sol.status < 0:
-                t_fail = sol.t[-1] if sol.t.size else a
-                keep = sel[sel <= t_fail]
-                if keep.size and sol.sol is not None:
-                    ts.append(keep)
-                    xs.append(np.atleast_2d(sol.sol(keep).T))
-                status, message = -1, f"integration failed at t = {t_fail:.6g} s: {sol.message}"
-                break
-            if sel.size:
-                ts.append(sel)
-                xs.append(np.atleast_2d(sol.sol(sel).T))
-            x = sol.y[:, -1]
-            if progress is not None:
-                progress(b / stop_time)
-    except KeyboardInterrupt:
-        done = ts[-1][-1] if ts else 0.0
-        status, message = -2, f"interrupted after t = {done:.6g} s"
-    t_all = np.concatenate(ts) if ts else np.zeros(0)
-    X = np.vstack(xs) if xs else np.zeros((0, model.layout.size))
-    specs = output_specs(model)
-    Y = np.empty((t_all.size, len(specs)))
-    for i, (ti, xi) in enumerate(zip(t_all, X)):
-        _, thd, _, _, n2 = orbit_at(ti)
-        Y[i] = evaluate_outputs(model, ti, xi, u, thd, n2)
-    return SimulationResult(t_all, Y, [s.name for s in specs], [s.unit for s in specs], X, status, message,
-                            _time.perf_counter() - wall0, counter[0])
+    return fine, {b for b, j in bps if j}
+
+
+class _Sampler:
+    """The sample grid ``t_out`` [s] walked by the solver's steps: the states at the
+    sample times (the step's dense output inside a step, its end state at its end),
+    their outputs evaluated and handed to ``sink`` in chunks, at least every
+    ``flush_every`` s of wall time."""
+
+    def __init__(self, t_out, model, orbit, u, sink, flush_every):
+        self.t_out, self.model, self.orbit_at, self.u = t_out, model, orbit.state_scalar, u
+        self.sink, self.flush_every = sink, flush_every
+        specs = output_specs(model)
+        self.names, self.units = [s.name for s in specs], [s.unit for s in specs]
+        self.k = 0                                  # next sample
+        self.pend_t, self.pend_x = [], []
+        self.out_t, self.out_y, self.out_x = [], [], []
+        self.last_flush = _time.perf_counter()
+
+    def at_start(self, a: float, x: np.ndarray) -> None:
+        """Samples at a segment's start ``a``: its (post-jump) state."""
+        j = self.k
+        while j < self.t_out.size and self.t_out[j] <= a:
+            j += 1
+        if j > self.k:
+            self.pend_t.append(self.t_out[self.k:j]); self.pend_x.append(np.tile(x, (j - self.k, 1)))
+            self.k = j
+
+    def after_step(self, solver, b: float, last: bool) -> None:
+        """Samples the step passed; one at the segment's end ``b`` belongs to the next
+        segment (after a jump), except at the end of the run."""
+        t_new, t_out = solver.t, self.t_out
+        j = self.k
+        while j < t_out.size and (t_out[j] < t_new or (t_out[j] == t_new and (last or t_new < b))):
+            j += 1
+        if j > self.k:
+            ts = t_out[self.k:j]
+            xs = np.empty((ts.size, solver.y.size))
+            inner = ts < t_new
+            if inner.any():
+                xs[inner] = solver.dense_output()(ts[inner]).T
+            xs[~inner] = solver.y
+            self.pend_t.append(ts); self.pend_x.append(xs)
+            self.k = j
+        if self.pend_t and _time.perf_counter() - self.last_flush >= self.flush_every:
+            self.emit()
+
+    def emit(self) -> None:
+        """Outputs of the pending samples, kept and handed to the sink."""
+        if not self.pend_t:
+            return
+        ts, xs = np.concatenate(self.pend_t), np.vstack(self.pend_x)
+        self.pend_t.clear(); self.pend_x.clear()
+        Y = np.empty((ts.size, len(self.names)))
+        for i, (ti, xi) in enumerate(zip(ts, xs)):
+            _, thd, _, _, n2 = self.orbit_at(ti)
+            Y[i] = evaluate_outputs(self.model, ti, xi, self.u, thd, n2)
+        self.out_t.append(ts); self.out_y.append(Y); self.out_x.append(xs)
+        if self.sink is not None:
+            self.sink(ts, Y)
+        self.last_flush = _time.perf_counter()
+
+    def arrays(self):
+        """(t, y, states) of every sample emitted."""
+        if not self.out_t:
+            return np.zeros(0), np.zeros((0, len(self.names))), np.zeros((0, self.model.layout.size))
+        return np.concatenate(self.out_t), np.vstack(self.out_y), np.vstack(self.out_x)
+
+
+def _report_python_warnings(caught, note) -> None:
+    """RuntimeWarning and UserWarning raised during the integration become result warnings
+    (each text once, however often the equations raised it); others are shown as usual."""
+    reported = set()
+    for w in caught:
+        if issubclass(w.category, (RuntimeWarning, UserWarning)) and not w.category.__module__.startswith("numba"):
+            text = f"{w.category.__name__} during the integration: {w.message}"
+            if text not in reported:
+                reported.add(text)
+                note(text)
+        else:
+            _warnings.showwarning(w.message, w.category, w.filename, w.lineno)
 
 
 def run(spacecraft: Spacecraft, stop_time: float, **kw) -> SimulationResult:

@@ -27,6 +27,7 @@ class Runner:
         self.fmu.instantiate(callbacks=self._cb, loggingOn=True)
         self.t = 0.0
         self.closed = False
+        self.initialized = False
 
     def set(self, **values):
         for name, value in values.items():
@@ -43,6 +44,7 @@ class Runner:
         self.fmu.enterInitializationMode()
         self.set(**values)
         self.fmu.exitInitializationMode()
+        self.initialized = True
         self.t = start_time
 
     def get(self, *names):
@@ -55,10 +57,14 @@ class Runner:
     def text(self) -> str:
         return "\n".join(m for _, _, m in self.messages)
 
-    def close(self, terminate=True):
+    def close(self, terminate=None):
+        """fmi2Terminate (by default when ``init`` succeeded: FMI 2.0 allows it only after
+        initialization), then fmi2FreeInstance."""
         if self.closed:
             return
         self.closed = True
-        if terminate:
-            self.fmu.terminate()
-        self.fmu.freeInstance()
+        try:
+            if terminate or (terminate is None and self.initialized):
+                self.fmu.terminate()
+        finally:
+            self.fmu.freeInstance()

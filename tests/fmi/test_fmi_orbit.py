@@ -43,12 +43,12 @@ def test_spacecraft_and_orbit_fmus_coupled_on_an_eccentric_orbit(fmus):
     (held over each step) drive the spacecraft FMU; compare with flexfmu.simulate on the same orbit.
     The zero-order hold of the orbit inputs gives an O(h) error: measured max |pitch error| 4.4e-6 rad
     = 1.6e-4 of the 0.027 rad excursion for h = 1 s, 2.2e-6 rad for h = 0.5 s; tolerance 1e-3."""
-    e, T, h = 0.05, 300.0, 1.0
-    sc_ov = {"orbit.eccentricity": e, "pitch": 0.01}
+    e, T, h, period = 0.05, 300.0, 1.0, 6000.0        # perigee 402 km above the Earth
+    sc_ov = {"orbit.period": period, "orbit.eccentricity": e, "pitch": 0.01}
     orb, sc = Runner(fmus["orbit"], "orbit"), Runner(fmus["sfu"], "sfu")
     names = ["pitch", "B1.tip"]
     try:
-        orb.init(period=5400.0, eccentricity=e)
+        orb.init(period=period, eccentricity=e)
         sc.fmu.setupExperiment(startTime=0.0)
         sc.fmu.enterInitializationMode()
         sc.set(pitch0=0.01, **dict(zip(["theta_dot", "mu_over_R3"], orb.get("theta_dot", "mu_over_R3"))))

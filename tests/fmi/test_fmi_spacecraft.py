@@ -209,14 +209,29 @@ def test_bad_parameter_is_an_fmi2error_at_exit_initialization_with_a_message(fmu
 
 
 def test_corrupt_serialized_state_is_an_fmi2error_not_a_crash(fmus):
+    """Bytes that are not a flexfmu state are refused at fmi2DeSerializeFMUstate (the status
+    shim checks the header: the instance is unchanged); a state whose header is right but whose
+    JSON payload is not is refused by the slave at fmi2SetFMUstate, and the instance then
+    refuses to step (its state is unknown)."""
+    import zlib
+
     r = Runner(fmus["sfu"])
     try:
         r.init()
-        state = r.fmu.deSerializeFMUstate(b"not a state")
+        with pytest.raises(FMICallException) as e:
+            r.fmu.deSerializeFMUstate(b"not a state")
+        assert e.value.status == 3
+        assert any(s == 3 and "fmi2DeSerializeFMUstate refused" in m and "not a serialized flexfmu FMU state" in m
+                   for s, _, m in r.messages)
+        r.step(1.0)                              # refused before anything changed
+        payload = b"{not json"
+        blob = (f"FLEXFMU-STATE 1 {r.md.guid} initialized {len(payload)} {zlib.crc32(payload):08x}\n".encode()
+                + payload)
+        state = r.fmu.deSerializeFMUstate(blob)
         with pytest.raises(FMICallException) as e:
             r.fmu.setFMUstate(state)
         assert e.value.status == 3
-        assert any(s == 3 and "invalid FMU state" in m for s, _, m in r.messages)
+        assert any(s == 3 and "invalid FMU state" in m and "cannot decode" in m for s, _, m in r.messages)
         with pytest.raises(FMICallException) as e:
             r.step(1.0)
         assert e.value.status == 3

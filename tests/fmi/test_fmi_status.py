@@ -6,6 +6,7 @@ from __future__ import annotations
 import ctypes
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -42,9 +43,9 @@ def status_of(fn, *args):
 class Quiet(Runner):
     """A Runner instantiated with loggingOn = false (default); ``calls``: fmpy's FMI call log."""
 
-    def __init__(self, path, instance_name="quiet", logging_on=False):
+    def __init__(self, path, instance_name="quiet", logging_on=False, unzipdir=None):
         self.md = read_model_description(str(path))
-        self.unzipdir = extract(str(path))
+        self.unzipdir = unzipdir or extract(str(path))
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.messages = []
         self.calls = []
@@ -55,6 +56,7 @@ class Quiet(Runner):
         self.fmu.instantiate(callbacks=self._cb, loggingOn=logging_on)
         self.t = 0.0
         self.closed = False
+        self.initialized = False
 
 
 def init_status(r, **values):
@@ -192,24 +194,33 @@ def test_bad_orbit_and_controller_parameter_is_fmi2error(fmus, name, param, valu
 def test_errors_reach_the_host_with_debug_logging_off_or_filtered(fmus):
     """cppfmu drops every message when loggingOn is false (or its category is not enabled); the
     shim still sees the errors and forwards them (until fmi2SetDebugLogging(false)), and applies
-    the host's settings to the other messages."""
+    the host's settings to the other messages (here the warning that a tolerance given to
+    fmi2SetupExperiment is not the parameter rtol, which sets the integration tolerance)."""
     r = Quiet(fmus["sfu"])
     try:
         assert init_status(r, rtol=-1.0) == ERROR
         assert [s for s, _, m in r.messages if "rtol" in m] == [ERROR]
     finally:
         r.close(terminate=False)
-    r = Quiet(fmus["sfu"])
+
+    def warned(categories):
+        q = Quiet(fmus["sfu"], unzipdir=r.unzipdir)
+        try:
+            if categories is not None:
+                q.fmu.setDebugLogging(True, categories)
+            q.fmu.setupExperiment(tolerance=1e-6, startTime=0.0)
+            q.fmu.enterInitializationMode()
+            assert status_of(q.fmu.exitInitializationMode) == OK          # a warning keeps fmi2OK
+            return [(s, c) for s, c, m in q.messages if "tolerance 1e-06" in m and "rtol = 1e-09" in m]
+        finally:
+            q.close()
+
+    assert warned(None) == []                                   # not forwarded with logging off
+    assert warned(["logStatusError"]) == []                     # a category the host did not ask for
+    assert warned(["logStatusWarning"]) == [(WARNING, "logStatusWarning")]
+    r = Quiet(fmus["sfu"], unzipdir=r.unzipdir)
     try:
-        assert init_status(r) == OK
-        r.set(pitch0=0.3)                        # fixed after initialization: a warning, status stays OK
-        assert r.messages == []                  # not forwarded with logging off
-        r.fmu.setDebugLogging(True, ["logStatusError"])
-        r.set(pitch0=0.3)
-        assert r.messages == []                  # a category the host did not ask for
-        r.fmu.setDebugLogging(True, ["logStatusWarning"])
-        r.set(pitch0=0.3)
-        assert [(s, c) for s, c, _ in r.messages] == [(WARNING, "logStatusWarning")]
+        assert init_status(r) == OK and r.messages == []
         r.set(torque_dist_x=math.nan)
         assert status_of(r.fmu.doStep, 0.0, 1.0) == ERROR
         assert r.messages[-1][0] == ERROR and "non-finite input torque_dist_x" in r.messages[-1][2]
@@ -280,7 +291,13 @@ def test_a_good_run_is_ok_and_the_numbers_are_those_of_the_stock_fmu(fmus, stock
     ys, blob = run(fmus["sfu"])
     ys0, blob0 = run(stock_fmus["sfu"])
     assert ys == ys0 and np.all(np.isfinite(ys))
-    assert blob == blob0
+    # the serialized states: the same payload; the headers name each FMU's GUID (flexfmu/fmi/slavebase.py)
+    (head, payload), (head0, payload0) = (b.split(b"\n", 1) for b in (blob, blob0))
+    guid, guid0 = (read_model_description(str(p)).guid for p in (fmus["sfu"], stock_fmus["sfu"]))
+    assert guid != guid0
+    assert head.decode().split(" ")[:4] == ["FLEXFMU-STATE", "1", guid, "initialized"]
+    assert head0.decode().split(" ")[:4] == ["FLEXFMU-STATE", "1", guid0, "initialized"]
+    assert payload.replace(guid.encode(), b"G") == payload0.replace(guid0.encode(), b"G")
 
 
 def test_without_the_shim_errors_are_only_logged(stock_fmus):
@@ -332,12 +349,19 @@ def test_simulate_fmu_raises_on_a_bad_start_value_with_the_message(fmus, tmp_pat
 
 
 def test_a_fatal_python_exception_does_not_crash_the_host(fmus):
-    """pythonfmu 0.7 turns a Python exception (here its own TypeError: setReal on an Integer
-    variable; its KeyError: an unknown value reference) into fmi2Fatal and has then already
-    released the instance's Python objects; the shim refuses every later call and does not
-    free the instance a second time.  Run in a subprocess: without that, the process crashes."""
+    """pythonfmu 0.7 turns a Python exception into fmi2Fatal and has then already released the
+    instance's Python objects; the shim refuses every later call and does not free the instance
+    a second time.  The slaves raise nothing (a wrong type or an unknown value reference is
+    fmi2Error, the instance lives on), so the exception is planted here: the host and the FMU
+    share one interpreter, and the controller's exit_initialization_mode is replaced by one that
+    raises.  Run in a subprocess: without the shim the process crashes.
+
+    The process also loads eight FMU libraries and must exit with 0: pythonfmu's library
+    corrupts the heap at exit without the shim's exit handler (see status_shim.c; it made this
+    test fail in about 1 run of 10, and test_pythonfmu_exit_use_after_free_is_defused shows it)."""
     script = textwrap.dedent(f"""
         import sys
+        from pathlib import Path
         sys.path.insert(0, {str(Path(__file__).parent)!r})
         from fmi_helpers import Runner
         from fmpy.fmi1 import FMICallException
@@ -354,8 +378,16 @@ def test_a_fatal_python_exception_does_not_crash_the_host(fmus):
         c.fmu.enterInitializationMode()
         law = c.vars["law"].valueReference
         print("SET", status(c.fmu.setReal, [law], [1.0]))
+        module = (Path(c.unzipdir) / "resources" / "slavemodule.txt").read_text().strip()
+        cls = getattr(sys.modules[module], c.md.coSimulation.modelIdentifier)
+
+        def boom(self):
+            raise ZeroDivisionError("planted")
+
+        cls.exit_initialization_mode = boom
         print("EXIT", status(c.fmu.exitInitializationMode))
-        print("STEP", status(c.fmu.doStep, 0.0, 1.0))
+        del cls.exit_initialization_mode
+        print("STEP", status(c.fmu.doStep, 0.0, 1.0), status(c.fmu.getReal, [law]))
         c.fmu.freeInstance()
         u = Runner({str(fmus["orbit"])!r}, "unknown")
         u.fmu.setupExperiment(startTime=0.0)
@@ -371,15 +403,74 @@ def test_a_fatal_python_exception_does_not_crash_the_host(fmus):
             o.init()
             o.step(10.0)
             o.close()
-        print("MESSAGES", [m for _, _, m in c.messages])
+        print("MESSAGES", [m for _, _, m in c.messages + u.messages])
         print("ALIVE")
     """)
     p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, (p.returncode, p.stdout[-2000:], p.stderr[-2000:])
     lines = dict(line.split(" ", 1) for line in p.stdout.splitlines() if " " in line)
-    assert (lines["SET"], lines["EXIT"], lines["STEP"], lines["UNKNOWN"]) == ("4", "4", "4", "4 4")
-    assert "is not of type Real" in lines["MESSAGES"] and "fmi2DoStep refused" in lines["MESSAGES"]
+    assert (lines["SET"], lines["EXIT"], lines["STEP"], lines["UNKNOWN"]) == ("3", "4", "4 4", "3 0")
+    assert "law (value reference" in lines["MESSAGES"] and "is an Integer variable, not Real" in lines["MESSAGES"]
+    assert "ZeroDivisionError('planted')" in lines["MESSAGES"] and "fmi2DoStep refused" in lines["MESSAGES"]
+    assert "no variable has value reference 99999" in lines["MESSAGES"]
     assert "ALIVE" in p.stdout
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="needs valgrind")
+def test_pythonfmu_exit_use_after_free_is_defused(tmp_path):
+    """The cause of the flaky crash at exit: pythonfmu's library destroys its static
+    std::shared_ptr<PyState> (an exit handler) and later, in its ELF destructor, assigns
+    nullptr to it, decrementing (and possibly deleting) the freed control block.  valgrind sees
+    that read of freed memory deterministically.  One process loads a minimal pythonfmu FMU
+    twice, once stock (the probe finds the bug) and once behind the shim (whose exit handler
+    empties the pointer first: no invalid access)."""
+    host = textwrap.dedent(f"""
+        import ctypes, shutil, sys
+        from pathlib import Path
+        root = Path(sys.argv[1])
+        LOGGER = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                                  ctypes.c_char_p)
+        class CB(ctypes.Structure):
+            _fields_ = [("logger", LOGGER), ("alloc", ctypes.c_void_p), ("free", ctypes.c_void_p),
+                        ("step", ctypes.c_void_p), ("env", ctypes.c_void_p)]
+        messages = []
+        cb = CB(LOGGER(lambda e, i, s, c, m: messages.append(m)), None, None, None, None)
+        for kind in ("stock", "shim"):
+            d = root / kind
+            lib = ctypes.CDLL(str(d / "binaries" / "linux64" / "Tiny.so"))
+            lib.fmi2Instantiate.restype = ctypes.c_void_p
+            lib.fmi2Instantiate.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
+                                            ctypes.POINTER(CB), ctypes.c_int, ctypes.c_int]
+            lib.fmi2FreeInstance.argtypes = [ctypes.c_void_p]
+            c = lib.fmi2Instantiate(b"tiny", 1, b"{{tiny}}", (d / "resources").as_uri().encode(), ctypes.byref(cb), 0, 0)
+            assert c, messages
+            lib.fmi2FreeInstance(c)
+        print("LOADED")
+    """)
+    pfmu = PYTHONFMU_BIN / "linux64" / "libpythonfmu-export.so"
+    for kind in ("stock", "shim"):
+        d = tmp_path / kind
+        (d / "binaries" / "linux64").mkdir(parents=True)
+        (d / "resources").mkdir()
+        (d / "modelDescription.xml").write_text('<fmiModelDescription fmiVersion="2.0" modelName="Tiny" '
+                                                'guid="{tiny}"/>\n')
+        (d / "resources" / "slavemodule.txt").write_text("tinyslave")
+        (d / "resources" / "tinyslave.py").write_text("from pythonfmu import Fmi2Slave\n\n\nclass Tiny(Fmi2Slave):\n"
+                                                      "    def do_step(self, t, dt):\n        return True\n")
+        lib = d / "binaries" / "linux64" / "Tiny.so"
+        if kind == "shim":
+            lib.write_bytes(shim.compiled_shim()[0])
+            shutil.copy(pfmu, d / "binaries" / "linux64" / "Tiny_pythonfmu.so")
+        else:
+            shutil.copy(pfmu, lib)
+    env = dict(os.environ, PYTHONMALLOC="malloc")
+    p = subprocess.run(["valgrind", "--error-exitcode=0", sys.executable, "-c", host, str(tmp_path)],
+                       capture_output=True, text=True, timeout=600, env=env)
+    assert p.returncode == 0 and "LOADED" in p.stdout, (p.returncode, p.stdout[-1000:], p.stderr[-3000:])
+    libs = re.findall(r"Invalid (?:read|write) of size \d+\n==\d+==\s+at 0x[0-9A-Fa-f]+: finalizePythonInterpreter "
+                      r"\(in ([^)]+)\)", p.stderr)
+    assert [lib for lib in libs if "/stock/binaries/" in lib], p.stderr[-3000:]    # the probe sees pythonfmu's bug
+    assert [lib for lib in libs if "/shim/binaries/" in lib] == [], p.stderr[-3000:]
 
 
 def test_a_failing_compiler_gives_the_stock_fmu_with_a_warning(tmp_path, monkeypatch):

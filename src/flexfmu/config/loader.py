@@ -13,6 +13,7 @@ table before the dataclasses are built, so they are validated like the file.
 from __future__ import annotations
 
 import copy
+import difflib
 import math
 import numbers
 import re
@@ -26,6 +27,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
+from ..orbit import R_EARTH
 from .errors import ConfigError, Problem
 from .model import (
     CENTRAL,
@@ -78,7 +80,7 @@ JOINT_KEYS = ("type", "axis", "stiffness", "damping", "initial", "initial_rate")
 DEPLOY_KEYS = ("from", "to", "duration", "velocity", "start", "acceleration", "enabled")
 WHEEL_KEYS = ("name", "axis", "inertia", "speed", "mode")
 POINT_KEYS = ("name", "member", "position")
-ORBIT_KEYS = ("period", "altitude", "a", "eccentricity", "true_anomaly")
+ORBIT_KEYS = ("period", "altitude", "a", "eccentricity", "true_anomaly", "body_radius")
 ORBIT_SIZE_KEYS = ("period", "altitude", "a")
 INITIAL_KEYS = ("pitch", "roll", "yaw", "pitch_rate", "roll_rate", "yaw_rate")
 OPTIONS_KEYS = ("stiffening", "gravity", "quadrature")
@@ -127,8 +129,11 @@ def load_spacecraft(source: Union[str, Path], overrides: Optional[Mapping[str, A
 
     ``overrides`` maps override names (``pitch``, ``orbit.eccentricity``,
     ``B1.deploy.enabled``, ...) to values, strings as typed on a command line
-    (parsed by :func:`parse_value`) or Python values; they are applied before
-    validation.  Raises one :class:`ConfigError` listing every problem.
+    (parsed by :func:`parse_value`) or Python values; a sequence of
+    ``(name, value)`` pairs works too, and a name given twice there is an error.
+    They are applied before validation.  Raises one :class:`ConfigError`
+    listing every problem; a problem of an override itself (unknown or empty
+    name, empty value) is keyed ``override NAME=VALUE``.
     """
     if isinstance(source, str) and source in builtin_names():
         path = builtin_path(source)
@@ -305,8 +310,9 @@ def _apply_one(raw: dict, name: str, value: Any) -> tuple[list[str], list[str]]:
         return [name], created
     if parts[0] == CENTRAL:
         if len(parts) != 2 or parts[1] not in CENTRAL_OVERRIDE_KEYS:
-            raise _BadOverride(f"unknown override name {name!r}; for the central body: "
-                               + ", ".join(f"{CENTRAL}.{k}" for k in CENTRAL_OVERRIDE_KEYS))
+            known = [f"{CENTRAL}.{k}" for k in CENTRAL_OVERRIDE_KEYS]
+            raise _BadOverride(f"unknown override name {name!r}{_did_you_mean(name, known)}; for the central "
+                               "body: " + ", ".join(known))
         central = raw.get("central")
         beam = central.get("beam") if isinstance(central, dict) else None
         if not isinstance(beam, dict):
@@ -331,6 +337,7 @@ def _apply_one(raw: dict, name: str, value: Any) -> tuple[list[str], list[str]]:
             why = f"unknown override name {name!r} (no member named {parts[0]!r})"
         else:
             why = f"unknown override name {name!r}"
+        why += _did_you_mean(name, override_names(names) if names else override_names(["<member>"]))
         raise _BadOverride(f"{why}; {_possible_names_text(names)}")
     paths: list[str] = []
     for i, m in hits:
@@ -353,29 +360,56 @@ def _apply_one(raw: dict, name: str, value: Any) -> tuple[list[str], list[str]]:
     return paths, created
 
 
+def _override_text(name: Any, value: Any) -> str:
+    """An override as typed: ``NAME=VALUE`` (a string value verbatim, others by repr)."""
+    return f"{name}={value if isinstance(value, str) else repr(value)}"
+
+
 def _apply_overrides(raw: dict, overrides: Mapping[str, Any], file: str):
+    """Apply ``overrides`` (a mapping or a sequence of (name, value) pairs) to ``raw``.
+    Returns (problems, notes); a problem of an override is keyed ``override NAME=VALUE``."""
     problems: list[Problem] = []
     notes: list[tuple[str, str]] = []  # (key path, note appended to problems there)
-    if not isinstance(overrides, Mapping):
-        items = list(overrides)  # a sequence of (name, value) pairs
-    else:
+    if isinstance(overrides, Mapping):
         items = list(overrides.items())
-    for name, value in items:
-        if not isinstance(name, str):
-            problems.append(Problem(f"overrides[{name!r}]", "an override name must be a string", file))
+    else:
+        items = list(overrides)  # a sequence of (name, value) pairs
+    first: dict[str, str] = {}
+    for item in items:
+        if not (isinstance(item, (tuple, list)) and len(item) == 2):
+            problems.append(Problem("override", f"must be a (name, value) pair, got {item!r}", file))
             continue
+        name, value = item
+        shown = _override_text(name, value)
+        key = f"override {shown}"
+        if not isinstance(name, str):
+            problems.append(Problem(key, f"an override name must be a string, got {_describe(name)}", file))
+            continue
+        name = name.strip()
+        if not name:
+            problems.append(Problem(key, "empty name (expected NAME=VALUE)", file))
+            continue
+        if isinstance(value, str) and not value.strip():
+            problems.append(Problem(key, f"empty value for {name!r} (give a value, or none for the key's default)",
+                                    file))
+            continue
+        if name in first:
+            problems.append(Problem(key, f"{name!r} is given twice (also {first[name]}); give each name once",
+                                    file))
+            continue
+        first[name] = shown
         value = parse_value(value) if isinstance(value, str) else value
         if isinstance(value, tuple):
             value = list(value)
         try:
-            paths, created = _apply_one(raw, name.strip(), value)
+            paths, created = _apply_one(raw, name, value)
         except _BadOverride as e:
-            problems.append(Problem(f"overrides[{name!r}]", str(e), file))
+            problems.append(Problem(key, str(e), file))
             continue
         for p in paths:
-            notes.append((p, f"set by override {name}={value!r}"))
+            notes.append((p, f"set by override {shown}"))
         for p in created:
-            notes.append((p, f"table created by override {name}"))
+            notes.append((p, f"table created by override {shown}"))
     return problems, notes
 
 
@@ -414,6 +448,15 @@ def _describe(v: Any) -> str:
     if isinstance(v, Mapping):
         return "a table"
     return f"{type(v).__name__} {v!r}"
+
+
+def _did_you_mean(name: str, known, n: int = 3) -> str:
+    """' (did you mean 'x'?)' for the closest known names, '' if none is close."""
+    close = difflib.get_close_matches(name, list(known), n=n, cutoff=0.6)
+    if not close:
+        low = {k.lower(): k for k in known}
+        close = [low[name.lower()]] if name.lower() in low else []
+    return f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
 
 
 def _is_number(v: Any) -> bool:
@@ -455,7 +498,8 @@ class _Table:
         self.data = data
         for k in data:
             if k not in allowed:
-                ctx.add(_join(path, str(k)), f"unknown key {k!r}; allowed keys: {', '.join(allowed)}")
+                ctx.add(_join(path, str(k)), f"unknown key {k!r}{_did_you_mean(str(k), allowed)}; "
+                        f"allowed keys: {', '.join(allowed)}")
 
     def key(self, k: str) -> str:
         return _join(self.path, k)
@@ -581,6 +625,9 @@ def _construct(ctx: _Ctx, cls, path: str, kwargs: dict, bad: set[str]):
 
 def _joint(v, ctx: _Ctx, path: str) -> Joint:
     t = _Table(ctx, v, path, JOINT_KEYS)
+    if t.data.get("type", "fixed") == "fixed" and t.has("axis"):
+        ctx.add(t.key("axis"), "applies to a hinge or slider; this joint is fixed (it would be ignored)")
+        t.bad.add("axis")
     kw = dict(type=t.get("type", _string, "fixed"), axis=t.get("axis", _vec3, (0.0, 0.0, 1.0)),
               stiffness=t.get("stiffness", _number, 0.0), damping=t.get("damping", _number, 0.0),
               initial=t.get("initial", _number, 0.0), initial_rate=t.get("initial_rate", _number, 0.0))
@@ -692,6 +739,10 @@ def _member(ctx: _Ctx, raw: Any, label: str) -> Optional[Member]:
     bad = set(t.bad)
     if bad & {"length", "type", "rigid_below", "mass_per_length", "joint"}:
         bad.add("deploy")  # the deployment checks used stand-ins
+    if "type" in bad:
+        bad |= {"width", "modes", "initial_tip", "initial_modes"}  # checks that depend on the type
+    if "length" in bad:
+        bad |= {"initial_tip", "initial_modes", "rigid_below"}    # bounds relative to the length
     if "modes" in bad:
         bad |= {"initial_modes", "deploy", "EI_y", "EI_z", "GJ", "EA"}
     if bad & {"EI_y", "EI_z", "GJ", "EA", "polar_inertia_per_length", "width"}:
@@ -699,6 +750,10 @@ def _member(ctx: _Ctx, raw: Any, label: str) -> Optional[Member]:
     if bad & {"axis", "normal"}:
         bad |= {"axis", "normal"}
     obj = _construct(ctx, Member, label, kw, bad)
+    if t.has("mass"):  # the file gave the mass: name that key, not the derived mass_per_length
+        mpl_key = t.key("mass_per_length")
+        ctx.problems[n0:] = [Problem(t.key("mass"), p.message) if p.key == mpl_key else p
+                             for p in ctx.problems[n0:]]
     return obj if len(ctx.problems) == n0 else None
 
 
@@ -766,9 +821,12 @@ def _orbit(v, ctx: _Ctx, path: str) -> OrbitSpec:
     kw = {k: t.get(k, _number, None) for k in ORBIT_SIZE_KEYS}
     kw["eccentricity"] = t.get("eccentricity", _number, 0.0)
     kw["true_anomaly"] = t.get("true_anomaly", _number, 0.0)
+    kw["body_radius"] = t.get("body_radius", _number, R_EARTH)
     bad = set(t.bad)
     if bad & set(ORBIT_SIZE_KEYS):
         bad.add("")  # "give exactly one of period, altitude, a"
+    if bad & {"eccentricity", "body_radius"}:
+        kw["body_radius"] = None  # no perigee check with a stand-in
     obj = _construct(ctx, OrbitSpec, path, kw, bad)
     if obj is None:
         raise _Reported
@@ -874,7 +932,10 @@ def _tree_problems(ctx: _Ctx, members: list, points: list, wheels: list,
     for i, n in enumerate(wn):
         if n is not None and wn.count(n) > 1:
             ctx.add(f"{w_labels[i]}.name", f"duplicate wheel name {n!r}")
+    pn = [field(p, "name") for p in points]
     for i, p in enumerate(points):
+        if pn[i] is not None and pn.count(pn[i]) > 1:
+            ctx.add(f"{p_labels[i]}.name", f"duplicate point name {pn[i]!r} (its outputs would collide)")
         mem = field(p, "member") if isinstance(p, Mapping) and "member" in p else CENTRAL
         if mem is not None and mem not in known:
             ctx.add(f"{p_labels[i]}.member", f"member {mem!r} does not exist")
@@ -921,7 +982,7 @@ def _build_spacecraft(raw: Any, file: str, overrides: Optional[Mapping[str, Any]
     if top.has("orbit"):
         orbit = top.get("orbit", _orbit)
     else:
-        orbit = OrbitSpec(period=DEFAULT_ORBIT_PERIOD)
+        orbit = OrbitSpec(period=DEFAULT_ORBIT_PERIOD, body_radius=R_EARTH)
     initial = top.get("initial", _initial, Initial())
     options = top.get("options", _options(top.has("system_modes")), Options(stiffening=not top.has("system_modes")))
 

@@ -18,12 +18,24 @@ import math
 from dataclasses import dataclass, field
 from typing import Optional
 
+from ..orbit import MU_EARTH, R_EARTH
 from .errors import Collector, ConfigError
 
 CENTRAL = "Bc"
 MEMBER_TYPES = ("rigid", "beam", "plate")
 JOINT_TYPES = ("fixed", "hinge", "slider")
 ORIENTATIONS = ("in-plane", "out-of-plane")
+
+# The small-deflection range the displacement field assumes (docs/spacecraft-toml.md,
+# "Small deflections"): elastic coordinates are kept to second order, so an initial
+# deflection must be moderate.  A first-mode tip deflection of 0.1 l has a tip slope of
+# 0.14 rad, where the linear curvature is 3 % off and a rotation kept to second order 0.3 %.
+MAX_TIP_FRACTION = 0.1
+"""Largest initial elastic deflection per bending (or axial) direction, as a fraction of
+the member's initial length: |initial tip| and sum |initial_modes| <= 0.1 l."""
+MAX_ROTATION = 0.1
+"""Largest initial elastic or hinge rotation [rad]: sum |torsion initial_modes| and
+|joint.initial| of a hinge <= 0.1 rad."""
 
 
 def _finite(x) -> bool:
@@ -36,6 +48,63 @@ def _finite(x) -> bool:
 def _vec3(c: Collector, key: str, v) -> bool:
     ok = isinstance(v, (tuple, list)) and len(v) == 3 and all(_finite(x) for x in v)
     return c.check(ok, key, f"must be a list of 3 finite numbers, got {v!r}")
+
+
+def _finite_numbers(c: Collector, key: str, v, n: Optional[int] = None) -> bool:
+    """An array (tuple) of finite numbers, of length ``n`` if given."""
+    ok = isinstance(v, (tuple, list)) and (n is None or len(v) == n) and all(
+        _finite(x) and not isinstance(x, bool) for x in v)
+    what = f"{n} finite numbers" if n is not None else "finite numbers"
+    return c.check(ok, key, f"must be an array of {what}, got {v!r}")
+
+
+def _small_deflection(c: Collector, key: str, total: float, length: float, what: str, length_what: str) -> None:
+    """The initial deflection ``total`` [m] within MAX_TIP_FRACTION of ``length`` [m]."""
+    bound = MAX_TIP_FRACTION * length
+    c.check(abs(total) <= bound, key,
+            f"{what} {total:g} m exceeds the small-deflection bound |tip| <= {MAX_TIP_FRACTION:g} x {length_what} "
+            f"= {bound:g} m ({length_what} {length:g} m; the second-degree displacement field assumes "
+            "moderate deflections, see docs/spacecraft-toml.md)")
+
+
+def _small_rotation(c: Collector, key: str, total: float, what: str) -> None:
+    c.check(abs(total) <= MAX_ROTATION, key,
+            f"{what} {total:g} rad exceeds the small-rotation bound {MAX_ROTATION:g} rad "
+            "(rotations are kept to second order)")
+
+
+def _initial_shape_problems(c: Collector, modes: "Modes", initial_modes, initial_tip, length: float,
+                            length_what: str) -> None:
+    """Checks shared by members and the central beam: finite values, the tip only along a
+    direction with modes, not both tip and modal values, the small-deflection bounds.
+    ``length`` [m] is the cantilever length the tip is measured on."""
+    tip_ok = _finite_numbers(c, "initial_tip", initial_tip, 2)
+    modes_ok = _finite_numbers(c, "initial_modes", initial_modes)
+    counts = {"y": modes.y, "z": modes.z, "torsion": modes.torsion, "axial": modes.axial}
+    if tip_ok:
+        for i, d in enumerate(("y", "z")):
+            tip = float(initial_tip[i])
+            if tip == 0.0:
+                continue
+            if counts[d] == 0:
+                c.add("initial_tip", f"initial_tip[{i}] = {tip:g} m along {d}, but there are no {d} modes "
+                      f"(it would be ignored)")
+            elif _finite(length) and length > 0:
+                _small_deflection(c, "initial_tip", tip, length, f"the initial tip deflection along {d}", length_what)
+        if modes_ok and initial_modes and any(float(t) != 0.0 for t in initial_tip):
+            c.add("initial_tip", "give initial_tip or initial_modes, not both (initial_modes would win)")
+    if modes_ok and initial_modes and len(initial_modes) == modes.total and _finite(length) and length > 0:
+        k = 0
+        for d in ("y", "z", "torsion", "axial"):
+            vals = [abs(float(v)) for v in initial_modes[k:k + counts[d]]]
+            k += counts[d]
+            if not vals:
+                continue
+            if d == "torsion":
+                _small_rotation(c, "initial_modes", sum(vals), "the initial twist (sum of |torsion modes|)")
+            else:
+                _small_deflection(c, "initial_modes", sum(vals), length,
+                                  f"the initial {d} deflection (sum of |{d} modes|, each a tip deflection)", length_what)
 
 
 def _positive(c: Collector, key: str, v, allow_zero: bool = False) -> bool:
@@ -152,8 +221,8 @@ class Profile:
                 # trapezoid feasible iff the change fits with a triangle profile
                 t2 = self.duration * self.duration  # not ** (OverflowError for huge floats)
                 if self.acceleration * t2 < 4 * dl:
-                    c.add("acceleration", f"{self.acceleration} m/s^2 cannot change the length by {dl} m in "
-                          f"{self.duration} s (needs >= {4 * dl / t2:.4g})")
+                    c.add("acceleration", f"{self.acceleration:g} m/s^2 cannot change the length by {dl:.6g} m in "
+                          f"{self.duration:g} s (needs >= {4 * dl / t2:.4g})")
         if not isinstance(self.enabled, bool):
             c.add("enabled", f"must be true or false, got {self.enabled!r}")
         c.raise_if_any()
@@ -189,6 +258,13 @@ class Joint:
         _positive(c, "damping", self.damping, allow_zero=True)
         c.check(_finite(self.initial), "initial", f"must be finite, got {self.initial!r}")
         c.check(_finite(self.initial_rate), "initial_rate", f"must be finite, got {self.initial_rate!r}")
+        if self.type == "fixed":
+            for k in ("stiffness", "damping", "initial", "initial_rate"):
+                v = getattr(self, k)
+                if _finite(v) and v != 0:
+                    c.add(k, f"= {v!r} applies to a hinge or slider; this joint is fixed (it would be ignored)")
+        elif self.type == "hinge" and _finite(self.initial):
+            _small_rotation(c, "initial", self.initial, "the initial hinge angle")
         c.raise_if_any()
 
 
@@ -259,18 +335,37 @@ class Member:
                 c.add(key, f"is needed for {ncount} mode(s) in that direction")
             if prop is not None and ncount and min(prop.values) <= 0:
                 c.add(key, f"must be > 0 for a flexible direction, got {prop.values}")
-        if self.modes.torsion and self.width <= 0 and self.polar_inertia_per_length is None:
-            c.add("modes.torsion", "torsion needs a width (plate) or polar_inertia_per_length")
+        if self.modes.torsion and not (self.type == "plate" and _finite(self.width) and self.width > 0) and not (
+                self.polar_inertia_per_length is not None and max(self.polar_inertia_per_length.values) > 0):
+            c.add("modes.torsion", "torsion needs a plate width > 0 or a polar_inertia_per_length > 0 "
+                  "(else the twist has no inertia)")
+        if self.type in ("rigid", "beam") and _finite(self.width) and self.width > 0:
+            c.add("width", f"= {self.width!r} m applies to plates only (a {self.type}'s cross-section has no "
+                  "width; use polar_inertia_per_length for a beam's rotary inertia)")
+        if flexible and self.modes.total and max(self.mass_per_length.values) <= 0:
+            c.add("mass_per_length", f"a flexible member with {self.modes.total} mode(s) needs mass "
+                  "(> 0; its modal mass matrix would be singular)")
         if not (0 <= self.damping_ratio < 1) if _finite(self.damping_ratio) else True:
             c.add("damping_ratio", f"must be in [0, 1), got {self.damping_ratio!r}")
         c.check(self.boundary == "clamped", "boundary",
                 f"members are clamped at their root (use a joint for a hinge), got {self.boundary!r}")
         if _finite(self.rigid_below):
             c.check(self.rigid_below >= 0, "rigid_below", f"must be >= 0, got {self.rigid_below}")
+            if flexible and self.deploy is None and _finite(self.length) and 0 < self.length < self.rigid_below:
+                c.add("rigid_below", f"{self.rigid_below} m exceeds the member's full length {self.length} m "
+                      "(the flexible model would not be valid at any length)")
         else:
             c.add("rigid_below", f"must be finite, got {self.rigid_below!r}")
         if self.initial_modes and len(self.initial_modes) != self.modes.total:
             c.add("initial_modes", f"needs {self.modes.total} values (one per mode), got {len(self.initial_modes)}")
+        if self.type == "rigid":
+            if isinstance(self.initial_tip, (tuple, list)) and any(t != 0 for t in self.initial_tip):
+                c.add("initial_tip", "a rigid member has no elastic deflection")
+        else:
+            l0, what = self.length, "length"
+            if self.deploy is not None and _finite(self.deploy.from_length) and self.deploy.from_length > 0:
+                l0, what = self.deploy.from_length, "initial length deploy.from"
+            _initial_shape_problems(c, self.modes, self.initial_modes, self.initial_tip, l0, what)
         if self.deploy is not None and _finite(self.length):
             d = self.deploy
             for key, val in (("deploy.from", d.from_length), ("deploy.to", d.to_length)):
@@ -331,8 +426,14 @@ class CentralBeam:
                 c.add(key, f"must be given and > 0 for {ncount} mode(s)")
         if not (_finite(self.damping_ratio) and 0 <= self.damping_ratio < 1):
             c.add("damping_ratio", f"must be in [0, 1), got {self.damping_ratio!r}")
+        if self.modes.total and max(self.mass_per_length.values) <= 0:
+            c.add("mass_per_length", f"a flexible beam with {self.modes.total} mode(s) needs mass "
+                  "(> 0; its modal mass matrix would be singular)")
         if self.initial_modes and len(self.initial_modes) != self.modes.total:
             c.add("initial_modes", f"needs {self.modes.total} values, got {len(self.initial_modes)}")
+        # each half is a cantilever from O_c: the tip is at half the length
+        half = self.length / 2 if _finite(self.length) else math.nan
+        _initial_shape_problems(c, self.modes, self.initial_modes, self.initial_tip, half, "half-length")
         c.raise_if_any()
 
 
@@ -416,37 +517,57 @@ class Point:
 
 @dataclass(frozen=True)
 class OrbitSpec:
-    """Keplerian orbit: ``period`` [s] or ``altitude`` [m] (circular) or
-    semi-major axis ``a`` [m]; ``eccentricity``; ``true_anomaly`` at t = 0 [rad]."""
+    """Keplerian orbit about the Earth (gravitational parameter MU_EARTH):
+    ``period`` [s] or ``altitude`` [m] above the Earth's equatorial radius
+    (circular) or semi-major axis ``a`` [m]; ``eccentricity``; ``true_anomaly``
+    at t = 0 [rad].  ``body_radius`` [m] is the central body's surface: the
+    perigee radius a (1 - e) must lie above it.  None (the default of the
+    dataclass) skips that check, a bare point-mass field such as the short test
+    orbits; description files default to the Earth's R_EARTH = 6378137 m."""
 
     period: Optional[float] = None
     altitude: Optional[float] = None
     a: Optional[float] = None
     eccentricity: float = 0.0
     true_anomaly: float = 0.0
+    body_radius: Optional[float] = None
 
     def __post_init__(self):
         c = Collector()
         given = [k for k in ("period", "altitude", "a") if getattr(self, k) is not None]
         if len(given) != 1:
             c.add("", f"give exactly one of period, altitude, a (got {given or 'none'})")
-        for k in given:
-            _positive(c, k, getattr(self, k))
-        if not (_finite(self.eccentricity) and 0 <= self.eccentricity < 1):
+        sizes_ok = all([_positive(c, k, getattr(self, k)) for k in given])
+        e_ok = _finite(self.eccentricity) and 0 <= self.eccentricity < 1
+        if not e_ok:
             c.add("eccentricity", f"must satisfy 0 <= e < 1, got {self.eccentricity!r}")
         c.check(_finite(self.true_anomaly), "true_anomaly", f"must be finite, got {self.true_anomaly!r}")
+        body_ok = self.body_radius is None or _positive(c, "body_radius", self.body_radius, allow_zero=True)
+        if body_ok and sizes_ok and e_ok and len(given) == 1:
+            rp = self.semi_major_axis() * (1 - self.eccentricity)
+            if not math.isfinite(rp):
+                c.add(given[0], f"= {getattr(self, given[0])!r} gives a semi-major axis beyond double precision")
+            elif self.body_radius is not None and not rp > self.body_radius:
+                ecc = f", e = {self.eccentricity:g}" if self.eccentricity else ""
+                c.add(given[0], f"the perigee radius a (1 - e) = {rp:.6g} m (a = {self.semi_major_axis():.6g} m{ecc}) "
+                      f"is not above the central body's radius {self.body_radius:.9g} m: the orbit passes through "
+                      "the body" + (" (the Earth's; set orbit.body_radius to change it)"
+                                    if self.body_radius == R_EARTH else ""))
         c.raise_if_any()
 
-    def to_orbit(self):
-        from ..orbit import MU_EARTH, R_EARTH, KeplerOrbit
-
+    def semi_major_axis(self) -> float:
+        """a [m] from whichever of period, altitude, a is given."""
         if self.period is not None:
-            a = (MU_EARTH * (self.period / (2 * math.pi)) ** 2) ** (1 / 3)
-        elif self.altitude is not None:
-            a = R_EARTH + self.altitude
-        else:
-            a = self.a
-        return KeplerOrbit(a=a, e=self.eccentricity, nu0=self.true_anomaly)
+            x = self.period / (2 * math.pi)
+            return (MU_EARTH * x * x) ** (1 / 3)       # x * x, not x ** 2: inf, not OverflowError
+        if self.altitude is not None:
+            return R_EARTH + self.altitude
+        return self.a
+
+    def to_orbit(self):
+        from ..orbit import KeplerOrbit
+
+        return KeplerOrbit(a=self.semi_major_axis(), e=self.eccentricity, nu0=self.true_anomaly)
 
 
 @dataclass(frozen=True)
@@ -518,7 +639,8 @@ class SystemModes:
         if self.element_length is not None:
             _positive(c, "element_length", self.element_length)
         c.check(self.axes in SYSTEM_MODE_AXES, "axes", f"must be one of {SYSTEM_MODE_AXES}, got {self.axes!r}")
-        if self.initial_modes and isinstance(self.count, int) and len(self.initial_modes) != self.count:
+        if _finite_numbers(c, "initial_modes", self.initial_modes) and self.initial_modes and isinstance(
+                self.count, int) and len(self.initial_modes) != self.count:
             c.add("initial_modes", f"needs {self.count} values (one per mode), got {len(self.initial_modes)}")
         c.raise_if_any()
 
@@ -585,14 +707,51 @@ class Spacecraft:
         for i, m in enumerate(self.members):
             if m.deploy is not None and any(o.parent == m.name for o in self.members):
                 c.add(f"members[{i}].deploy", f"a deploying member cannot carry members ({m.name!r} does)")
+        for i, m in enumerate(self.members):
+            if self._hangs_from_central(m, by_name):      # else: reported above (no parent, cycle)
+                self._on_elastic_line(c, f"members[{i}].position", m.parent, m.position, by_name)
         wn = [w.name for w in self.wheels]
         for i, w in enumerate(self.wheels):
             if wn.count(w.name) > 1:
                 c.add(f"wheels[{i}].name", f"duplicate wheel name {w.name!r}")
+        pn = [p.name for p in self.points]
         for i, p in enumerate(self.points):
+            if pn.count(p.name) > 1:
+                c.add(f"points[{i}].name", f"duplicate point name {p.name!r} (its outputs would collide)")
             if p.member not in known:
                 c.add(f"points[{i}].member", f"member {p.member!r} does not exist")
+            elif p.member in by_name and by_name[p.member].deploy is not None:
+                c.add(f"points[{i}].member", f"{p.member!r} deploys: points on a deploying member are not "
+                      "supported (their geometry would stay at the initial length)")
+            elif p.member == CENTRAL or self._hangs_from_central(by_name[p.member], by_name):
+                self._on_elastic_line(c, f"points[{i}].position", p.member, p.position, by_name)
         c.raise_if_any()
+
+    @staticmethod
+    def _hangs_from_central(m: Member, by_name: dict) -> bool:
+        cur, hops = m, 0
+        while cur.parent != CENTRAL:
+            if cur.parent not in by_name or hops > len(by_name):
+                return False
+            cur, hops = by_name[cur.parent], hops + 1
+        return True
+
+    def _on_elastic_line(self, c: Collector, key: str, parent: str, position, by_name: dict) -> None:
+        """A position [m] in a flexible parent's frame must lie along its elastic line
+        (0 <= x <= length on a member, |x| <= length / 2 on the central beam): the
+        kinematics would otherwise silently clamp it to the nearest end."""
+        if not (isinstance(position, (tuple, list)) and len(position) == 3 and _finite(position[0])):
+            return
+        x = float(position[0])
+        if parent == CENTRAL:
+            beam = self.central.beam if self.central is not None else None
+            if beam is not None and abs(x) > beam.length / 2 * (1 + 1e-9):
+                c.add(key, f"x = {x:g} m is off the central beam (|x| <= length / 2 = {beam.length / 2:g} m)")
+            return
+        m = by_name.get(parent)
+        if m is not None and m.flexible and m.deploy is None and not (
+                -1e-9 * m.length <= x <= m.length * (1 + 1e-9)):
+            c.add(key, f"x = {x:g} m is off member {parent!r} (0 <= x <= its length {m.length:g} m)")
 
     def member(self, name: str) -> Member:
         for m in self.members:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
 import numpy as np
 
@@ -19,12 +19,26 @@ def _plt():
 
 
 def plot_run(t: np.ndarray, names: Sequence[str], Y: np.ndarray, out_dir: Path, title: str,
-             orbit_period: Optional[float] = None) -> list[Path]:
+             orbit_period: Optional[float] = None, declare: Optional[Callable[[str], Path]] = None) -> list[Path]:
     """Write ``libration.png`` (pitch, roll, yaw [deg]) and ``tips.png`` (tip
-    deflections [mm]) for every instance that has them; returns the paths."""
+    deflections [mm]) for every instance that has them; returns the paths.
+    ``declare(name)`` (an output folder's ``record``) is called before each file is
+    written; a plot whose writing fails (or is interrupted) is removed."""
     plt = _plt()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+
+    def save(fig, name):
+        p = declare(name) if declare is not None else out_dir / name
+        try:
+            fig.savefig(p, dpi=110, format="png")
+        except BaseException:
+            p.unlink(missing_ok=True)          # no half-written plot beside the results
+            raise
+        finally:
+            plt.close(fig)
+        paths.append(p)
+
     x = t / orbit_period if orbit_period else t
     xlabel = "time [orbits]" if orbit_period else "time [s]"
     paths = []
@@ -40,10 +54,7 @@ def plot_run(t: np.ndarray, names: Sequence[str], Y: np.ndarray, out_dir: Path, 
         np.atleast_1d(axes)[-1].set_xlabel(xlabel)
         fig.suptitle(f"{title}: libration")
         fig.tight_layout()
-        p = out_dir / "libration.png"
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        paths.append(p)
+        save(fig, "libration.png")
     tips = [(i, n) for i, n in enumerate(names) if ".tip" in n]
     if tips:
         fig, ax = plt.subplots(figsize=(7, 3.2))
@@ -58,10 +69,7 @@ def plot_run(t: np.ndarray, names: Sequence[str], Y: np.ndarray, out_dir: Path, 
         ax.legend(fontsize=7, ncol=max(1, math.ceil(len(tips) / 6)))
         fig.suptitle(f"{title}: tip deflections")
         fig.tight_layout()
-        p = out_dir / "tips.png"
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        paths.append(p)
+        save(fig, "tips.png")
     return paths
 
 

@@ -1,17 +1,37 @@
-"""Run a scenario: resolve (and build missing) FMUs, check every name before
-the first step, drive the master, write results, summary and plots.
+"""Run a scenario: check the experiment's times, prepare the output folder,
+resolve (and build missing) FMUs, check every name and value before the first
+step, drive the master, stream the results, write the summary and plots.
 
-Outputs in ``out_dir``: ``results.csv`` (``time`` then ``instance.variable``
-columns), ``summary.json`` (per recorded output min, max and final value; the
-verdict: completed, tumbled at t, failed at t with the message, stopped;
-step statistics; wall time) and PNG plots.  Results are written whatever the
-verdict, up to the last recorded time.
+Outputs in ``out_dir`` (prepared by :func:`flexfmu.outdir.prepare_output`:
+checked writable and locked before any work; a folder holding another run's
+files is refused unless ``overwrite``, which clears it first):
+
+* ``results.csv``: ``time`` [s] then ``instance.variable`` columns, streamed
+  while the run goes (header first, then whole rows, each chunk one write, at
+  least every 0.25 s of wall time), so it is a valid CSV of the rows so far
+  even after a crash or Ctrl-C;
+* ``summary.json``: the verdict (``completed``; ``tumbled at t``, by a stop
+  condition or by the spacecraft FMU's own ``tumble_limit``; ``stopped`` by a
+  stop condition with that verdict; ``failed at t`` with the message;
+  ``interrupted at t`` on Ctrl-C), per recorded output min, max and final
+  value, the time reached, step statistics, warnings, wall time;
+* ``libration.png``, ``tips.png`` unless ``plots=False``.
+
+Time: the run is an integer number of communication steps of
+``experiment.step``; a stop time that is not a whole number of them ends
+with one shorter last step that ends exactly at the stop time (reported in
+the summary's warnings), never rounded up.  With ``[experiment.adaptive]``,
+steps are cut short to land exactly on every ``record.interval`` (no
+interpolation: each row is a communication point).
 """
 from __future__ import annotations
 
 import csv
+import difflib
+import io
 import json
 import math
+import os
 import sys
 import time as _time
 from dataclasses import dataclass
@@ -21,18 +41,19 @@ from typing import Callable, Optional
 import numpy as np
 
 from ..config.errors import ConfigError, Problem
-from .connections import Connection, Port
-from .master import ALGORITHMS, StopCondition
+from .connections import Connection, ConnectionError_, Port
+from .master import ALGORITHMS, MAX_TICKS, StopCondition
 from .plots import plot_run
 from .scenario import Scenario
-from .units import FMUUnit
+from .units import FMUUnit, UnitError
 
 BUILTIN_NON_SPACECRAFT = ("orbit", "controller")
+VERDICTS = ("completed", "tumbled", "stopped", "failed", "interrupted")
 
 
 @dataclass
 class RunSummary:
-    verdict: str                  # completed | tumbled | failed | stopped
+    verdict: str                  # one of VERDICTS
     message: str
     path: Path
     summary: dict
@@ -115,26 +136,181 @@ def _variant(source: str, scenario_dir: Path, fmu_dir: Path, rebuild: bool, over
 
 def orbit_period_of(scenario: Scenario) -> Optional[float]:
     """Orbit period [s] for stop_orbits and plots: the scenario's, else an orbit
-    FMU's ``period`` parameter, else the first built-in spacecraft's orbit."""
+    FMU's ``period`` parameter (when it is a number > 0; other values are reported
+    by the parameter check), else the first built-in spacecraft's orbit."""
     from ..config import builtin_names, load_spacecraft
 
     if scenario.orbit_period:
         return scenario.orbit_period
     for f in scenario.fmus:
-        if f.fmu == "orbit" and "period" in f.parameters:
-            return float(f.parameters["period"])
-    for f in scenario.fmus:
+        p = f.parameters.get("period") if f.fmu == "orbit" else None
+        if _is_real(p) and math.isfinite(p) and p > 0:
+            return float(p)
+    for i, f in enumerate(scenario.fmus):
         if f.fmu in builtin_names():
-            return load_spacecraft(f.fmu, overrides=f.overrides or None).orbit.to_orbit().period
+            try:
+                return load_spacecraft(f.fmu, overrides=f.overrides or None).orbit.to_orbit().period
+            except ConfigError as e:        # a bad override: say where it was given
+                raise ConfigError([Problem(f"fmus[{i}] ({f.name}).overrides" + (f": {p.key}" if p.key else ""),
+                                           p.message, scenario.file) for p in e.problems]) from None
     return None
 
 
+def _is_real(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+# ---------------------------------------------------------------------------------------------
+# checks before any work
+
+def experiment_time(scenario: Scenario, stop_time=None, period: Optional[float] = None) -> float:
+    """The stop time [s] of the run: ``stop_time`` (the ``--stop-time`` override) or
+    the scenario's; raises ConfigError for a stop time or step that is not finite,
+    not > 0, absurd (a step longer than the run or than one orbit, more than
+    MAX_TICKS steps) or a rate whose step is longer than the run."""
+    file = scenario.file
+    if stop_time is not None:
+        if not (_is_real(stop_time) and math.isfinite(stop_time) and stop_time > 0):
+            raise ConfigError(Problem("--stop-time", f"must be a finite number of seconds > 0, got {stop_time!r}"))
+        T, where = float(stop_time), "--stop-time"
+    elif scenario.stop_time is not None:
+        T, where = scenario.stop_time, "experiment.stop_time"
+    elif period is None:
+        raise ConfigError(Problem("experiment.stop_orbits", "no orbit period known: give experiment.orbit_period",
+                                  file))
+    else:
+        T = scenario.stop_orbits * period
+        where = f"experiment.stop_orbits = {scenario.stop_orbits:g} orbits of {period:g} s"
+    h = scenario.step
+    problems = []
+    if not (_is_real(h) and math.isfinite(h) and h > 0):
+        problems.append(Problem("experiment.step", f"must be a finite number of seconds > 0, got {h!r}", file))
+    elif not (math.isfinite(T) and T > 0):
+        problems.append(Problem("experiment", f"the stop time {T!r} s ({where}) is not a finite time > 0", file))
+    elif h > T * (1 + 1e-9):
+        problems.append(Problem("experiment.step", f"= {h:g} s is longer than the run: stop time {T:g} s ({where})",
+                                file))
+    elif period is not None and h > period:
+        problems.append(Problem("experiment.step", f"= {h:g} s is longer than one orbit ({period:g} s): "
+                                                   "at most one orbit per communication step", file))
+    elif T / h > MAX_TICKS:
+        problems.append(Problem("experiment.step", f"stop time {T:g} s ({where}) / step {h:g} s = {T / h:.3g} "
+                                                   f"communication steps; at most {MAX_TICKS:.0e}", file))
+    else:
+        for i, f in enumerate(scenario.fmus):
+            if f.rate * h > T * (1 + 1e-9):
+                problems.append(Problem(f"fmus[{i}] ({f.name}).rate", f"= {f.rate}: its step {f.rate * h:g} s is "
+                                                                      f"longer than the run ({T:g} s, {where})", file))
+    if problems:
+        raise ConfigError(problems)
+    return T
+
+
+_TYPE_WORDS = {"Real": "a number", "Integer": "an integer", "Enumeration": "an integer (the enumeration's value)",
+               "Boolean": "true or false", "String": "a string"}
+
+
+def _value_problem(var, value) -> Optional[str]:
+    """Why ``value`` cannot be the start value of the FMU variable ``var`` (None: it can)."""
+    t = var.type
+    if t == "Real":
+        ok = _is_real(value) and math.isfinite(value)
+    elif t in ("Integer", "Enumeration"):
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif t == "Boolean":
+        ok = isinstance(value, bool)
+    elif t == "String":
+        ok = isinstance(value, str)
+    else:
+        return None
+    if ok:
+        return None
+    kind = "a Boolean" if isinstance(value, bool) else f"a {type(value).__name__}"
+    return (f"{var.name} is a {t} {var.causality}: give {_TYPE_WORDS[t]}"
+            + (" (finite)" if t == "Real" and _is_real(value) else "") + f", got {value!r} ({kind})")
+
+
+def _parameter_problems(scenario: Scenario, units: dict, paths: dict) -> list[Problem]:
+    """Every parameter that names no variable, a variable that takes no start value,
+    or a value of the wrong type; keys ``fmus[i] (instance).parameters.<name>``."""
+    out = []
+    for i, f in enumerate(scenario.fmus):
+        u = units[f.name]
+        for k, value in f.parameters.items():
+            key = f"fmus[{i}] ({f.name}).parameters.{k}"
+            v = u.variables.get(k)
+            if v is None:
+                near = difflib.get_close_matches(k, list(u.variables), n=3)
+                out.append(Problem(key, f"{f.name} ({paths[f.name].name}) has no variable {k!r}"
+                                        + (f"; did you mean {', '.join(near)}?" if near else ""), scenario.file))
+            elif v.causality not in ("parameter", "input") and v.causality != "calculatedParameter":
+                out.append(Problem(key, f"{k!r} is an {v.causality}; only parameters and inputs take start values",
+                                   scenario.file))
+            else:
+                why = _value_problem(v, value)
+                if why:
+                    out.append(Problem(key, f"{f.name}.{why}", scenario.file))
+    return out
+
+
+def _port_problems(scenario: Scenario, units: dict, record: list) -> list[Problem]:
+    """Recorded and stop-condition variables that do not exist or are not numbers."""
+    out = []
+
+    def check(key, text):
+        p = Port.parse(text)
+        u = units.get(p.instance)
+        v = u.variables.get(p.variable) if u is not None else None
+        if v is None:
+            near = difflib.get_close_matches(p.variable, list(u.variables), n=3) if u is not None else []
+            out.append(Problem(key, f"no variable {text!r}" + (f"; did you mean {', '.join(near)}?" if near else ""),
+                               scenario.file))
+        elif v.type not in ("Real", "Integer", "Boolean", "Enumeration"):
+            out.append(Problem(key, f"{text!r} is a {v.type}; only numbers can be recorded or limited", scenario.file))
+
+    for text in scenario.record:
+        check("record.variables", text)
+    for i, s in enumerate(scenario.stop):
+        check(f"stop[{i}].variable", s.variable)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# the run
+
 def run_scenario(scenario: Scenario, out_dir, fmu_dir="fmus", progress: Optional[Callable[[float], None]] = None,
-                 rebuild: bool = False, stop_time: Optional[float] = None, plots: bool = True) -> RunSummary:
+                 rebuild: bool = False, stop_time: Optional[float] = None, plots: bool = True,
+                 overwrite: bool = False) -> RunSummary:
     """Run ``scenario``; ``stop_time`` [s] overrides the scenario's (shortened runs);
-    ``plots=False`` writes results and summary only (batches)."""
-    out_dir = Path(out_dir)
-    fmu_dir = Path(fmu_dir)
+    ``plots=False`` writes results and summary only (batches); ``overwrite`` lets
+    the run replace another run's files in ``out_dir``.  Bad input raises
+    ConfigError before any step (and, for times and the folder, before any FMU is
+    built); a run that fails, tumbles or is interrupted returns its verdict."""
+    from ..outdir import prepare_output
+
+    period = orbit_period_of(scenario)
+    T = experiment_time(scenario, stop_time, period)
+    with prepare_output(out_dir, kind="run", overwrite=overwrite) as out:
+        units = _load_units(scenario, Path(fmu_dir), rebuild)
+        try:
+            master = _make_master(scenario, units, T)
+        except BaseException:
+            _release(units)
+            raise
+        wall0 = _time.perf_counter()
+        stream = ResultsStream(out.record("results.csv"), master.recording.names)
+        master.recording.sink = stream.append
+        try:
+            master.run(progress)
+        finally:
+            master.terminate()
+            stream.close()
+        wall = _time.perf_counter() - wall0
+        return _finish(scenario, master, out, T, period, wall, plots, stream.error)
+
+
+def _load_units(scenario: Scenario, fmu_dir: Path, rebuild: bool) -> dict:
+    """FMU units of the scenario, every name and value checked; ConfigError otherwise."""
     problems: list[Problem] = []
     paths = {}
     for i, f in enumerate(scenario.fmus):
@@ -144,80 +320,165 @@ def run_scenario(scenario: Scenario, out_dir, fmu_dir="fmus", progress: Optional
             problems += [Problem(f"fmus[{i}] ({f.name})", p.message, scenario.file) for p in e.problems]
     if problems:
         raise ConfigError(problems)
-    units = {f.name: FMUUnit(f.name, str(paths[f.name])) for f in scenario.fmus}
-    for i, f in enumerate(scenario.fmus):
-        u = units[f.name]
-        for k in f.parameters:
-            v = u.variables.get(k)
-            if v is None:
-                problems.append(Problem(f"fmus[{i}] ({f.name}).parameters.{k}",
-                                        f"{f.name} ({paths[f.name].name}) has no variable {k!r}", scenario.file))
-            elif v.causality not in ("parameter", "input") and v.causality != "calculatedParameter":
-                problems.append(Problem(f"fmus[{i}] ({f.name}).parameters.{k}",
-                                        f"{k!r} is an {v.causality}; only parameters and inputs take start values",
-                                        scenario.file))
-    period = orbit_period_of(scenario)
-    if stop_time is None:
-        if scenario.stop_time is not None:
-            stop_time = scenario.stop_time
-        elif period is None:
-            problems.append(Problem("experiment.stop_orbits", "no orbit period known: give experiment.orbit_period",
-                                    scenario.file))
-        else:
-            stop_time = scenario.stop_orbits * period
-    if problems:
-        raise ConfigError(problems)
-    steps = max(1, math.ceil(stop_time / scenario.step - 1e-9))    # whole communication steps
-    stop_time = steps * scenario.step
-    record = list(scenario.record) or [f"{n}.{o}" for n, u in units.items() for o in u.outputs()]
-    every = 1 if scenario.record_interval is None else max(1, round(scenario.record_interval / scenario.step))
-    master_cls = ALGORITHMS[scenario.algorithm]
+    units = {}
     try:
-        master = master_cls(
+        for i, f in enumerate(scenario.fmus):
+            try:
+                units[f.name] = FMUUnit(f.name, str(paths[f.name]))
+            except UnitError as e:
+                problems.append(Problem(f"fmus[{i}] ({f.name}).fmu", f"{paths[f.name]}: {e.detail}", scenario.file))
+        if problems:
+            raise ConfigError(problems)
+        record = list(scenario.record)
+        problems += _parameter_problems(scenario, units, paths) + _port_problems(scenario, units, record)
+        if problems:
+            raise ConfigError(problems)
+    except BaseException:
+        _release(units)
+        raise
+    return units
+
+
+def _make_master(scenario: Scenario, units: dict, T: float):
+    record = list(scenario.record) or [f"{n}.{o}" for n, u in units.items() for o in u.outputs()]
+    every = None if scenario.record_interval is None else max(1, round(scenario.record_interval / scenario.step))
+    try:
+        return ALGORITHMS[scenario.algorithm](
             units, [Connection.parse(a, b) for a, b in scenario.connections], base_step=scenario.step,
-            stop_time=stop_time, rates={f.name: f.rate for f in scenario.fmus}, extrapolation=scenario.extrapolation,
+            stop_time=T, rates={f.name: f.rate for f in scenario.fmus}, extrapolation=scenario.extrapolation,
             record=record, record_every=every, start_values={f.name: f.parameters for f in scenario.fmus},
             stop_conditions=[StopCondition(Port.parse(s.variable), s.limit, s.verdict) for s in scenario.stop],
             adaptive=scenario.adaptive)
-    except ValueError as e:                     # connection problems, before any step
-        raise ConfigError([Problem("connections", str(p), scenario.file) for p in getattr(e, "problems", [str(e)])])
-    wall0 = _time.perf_counter()
-    master.run(progress)
-    wall = _time.perf_counter() - wall0
-    master.terminate()
-    return _write(scenario, master, out_dir, period, wall, plots)
+    except ConnectionError_ as e:               # connection problems, before any step
+        raise ConfigError([Problem(_key_of(p), p, scenario.file) for p in e.problems]) from None
+    except ValueError as e:
+        raise ConfigError(Problem("", str(e), scenario.file)) from None
 
 
-def _write(scenario: Scenario, master, out_dir: Path, period: Optional[float], wall: float,
-           plots: bool = True) -> RunSummary:
-    out_dir.mkdir(parents=True, exist_ok=True)
+def _key_of(problem: str) -> str:
+    for prefix, key in (("record", "record.variables"), ("stop condition", "stop"), ("rates", "fmus"),
+                        ("adaptive", "experiment.adaptive"), ("extrapolation", "experiment.extrapolation")):
+        if problem.startswith(prefix):
+            return key
+    return "experiment" if problem.startswith(("base_step", "stop_time", "the run")) else "connections"
+
+
+def _release(units: dict) -> None:
+    """Free units that never reached a master (no FMI instance exists yet)."""
+    for u in units.values():
+        close = getattr(u, "close", None)
+        if callable(close):
+            try:
+                close()
+            except Exception:        # cleaning up after an error already being reported
+                pass
+
+
+class ResultsStream:
+    """``results.csv`` written as the run goes: the header at once, then whole rows,
+    gathered and written with one ``os.write`` per chunk (at most ``seconds`` of wall
+    time or ``rows`` rows apart), so the file is a valid CSV of the rows so far at
+    any moment, even after a crash."""
+
+    def __init__(self, path: Path, names, seconds: float = 0.25, rows: int = 5000):
+        self.path = Path(path)
+        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self._pending: list[str] = []
+        self.error: Optional[str] = None
+        self._seconds, self._rows = seconds, rows
+        self._last = _time.perf_counter()
+        self._write(self._line(["time"] + list(names)))
+
+    @staticmethod
+    def _line(cells) -> str:
+        buf = io.StringIO()
+        csv.writer(buf, lineterminator="\n").writerow(cells)
+        return buf.getvalue()
+
+    def append(self, t: float, row) -> None:
+        self._pending.append(",".join([repr(float(t))] + [repr(float(v)) for v in row]) + "\n")
+        if len(self._pending) >= self._rows or _time.perf_counter() - self._last >= self._seconds:
+            self.flush()
+
+    def flush(self) -> None:
+        if self._pending and self._fd is not None:
+            self._write("".join(self._pending))
+            self._pending.clear()
+        self._last = _time.perf_counter()
+
+    def _write(self, text: str) -> None:
+        data = memoryview(text.encode("utf-8"))
+        while data:
+            n = os.write(self._fd, data)
+            data = data[n:]
+
+    def close(self) -> None:
+        """Write what is pending and close; a write error is kept in ``error`` (the run's
+        verdict is decided, the rows written so far stay valid)."""
+        if self._fd is not None:
+            try:
+                self.flush()
+            except OSError as e:
+                self.error = f"{self.path}: the last rows could not be written: {e}"
+            finally:
+                os.close(self._fd)
+                self._fd = None
+
+
+# ---------------------------------------------------------------------------------------------
+# summary and plots
+
+def _warnings(master, T: float) -> list[str]:
+    out = []
+    if master.tail:
+        out.append(f"the stop time {T:.9g} s is not a whole number of {master.base_step:g} s steps: "
+                   f"the last communication step is {master.tail:.9g} s")
+    st = master.stats
+    if st.unchecked:
+        out.append(f"{st.unchecked} adaptive step(s) shorter than 2 x min_ticks (< {2 * master.adaptive.min_ticks} "
+                   f"ticks) followed a rejection and could not be checked against the tolerance "
+                   f"(worst rejected error {st.worst_rejected_error:.3g} x the tolerance): lower min_ticks "
+                   "or the base step")
+    return out
+
+
+def _finish(scenario: Scenario, master, out, T: float, period: Optional[float], wall: float,
+            plots: bool, write_error: Optional[str] = None) -> RunSummary:
     t, Y = master.recording.arrays()
     names = master.recording.names
-    path = out_dir / "results.csv"
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["time"] + names)
-        for ti, row in zip(t, Y):
-            w.writerow([repr(float(ti))] + [repr(float(v)) for v in row])
-    status = master.status
-    verdict = {"finished": "completed"}.get(status, status)
+    verdict = {"finished": "completed"}.get(master.status, master.status)
+    if verdict not in VERDICTS:                       # a master stopped before it ran
+        verdict = "failed"
     outputs = {}
     for i, n in enumerate(names):
         col = Y[:, i] if Y.size else np.zeros(0)
         outputs[n] = ({"min": float(np.min(col)), "max": float(np.max(col)), "final": float(col[-1])}
                       if col.size else {"min": None, "max": None, "final": None})
+    st = master.stats
     summary = {
         "scenario": scenario.name, "verdict": verdict, "message": master.message,
-        "time_reached": float(t[-1]) if t.size else None,
-        "steps": {"accepted": master.stats.accepted, "rejected": master.stats.rejected,
-                  "per_unit": master.stats.steps_per_unit},
+        "stop_time": T, "time_reached": float(t[-1]) if t.size else None,
+        "steps": {"accepted": st.accepted, "rejected": st.rejected, "clipped": st.clipped,
+                  "unchecked": st.unchecked, "per_unit": st.steps_per_unit},
+        "warnings": _warnings(master, T) + ([write_error] if write_error else []),
         "wall_time_s": round(wall, 3), "orbit_period_s": period, "outputs": outputs,
     }
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    spath = out.record("summary.json")
+    _write_json(spath, summary)
+    message = master.message
     if t.size and plots:
         try:
-            plot_run(t, names, Y, out_dir, scenario.name, period)
+            plot_run(t, names, Y, out.path, scenario.name, period, declare=out.record)
+        except KeyboardInterrupt:
+            summary["plot_error"] = "interrupted while plotting"
+            verdict, message = "interrupted", f"interrupted while plotting (results complete: {master.message})"
+            summary["verdict"], summary["message"] = verdict, message
+            _write_json(spath, summary)
         except Exception as e:                 # plots never cost the results
-            summary["plot_error"] = str(e)
-            (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
-    return RunSummary(verdict, master.message, path, summary)
+            summary["plot_error"] = f"{type(e).__name__}: {e}"
+            _write_json(spath, summary)
+    return RunSummary(verdict, message, out.path / "results.csv", summary)
+
+
+def _write_json(path: Path, data: dict) -> None:
+    path.write_text(json.dumps(data, indent=2) + "\n")

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Optional
 
 from ..config.errors import ConfigError, Problem
-from .master import Adaptive
+from .master import STOP_VERDICTS, Adaptive
 
 try:  # Python 3.11+
     import tomllib
@@ -156,21 +156,18 @@ def scenario_from_dict(d: dict, file: Optional[str] = None) -> Scenario:
     stop_time = pr.number(exp, "stop_time", "experiment", positive=True)
     stop_orbits = pr.number(exp, "stop_orbits", "experiment", positive=True)
     orbit_period = pr.number(exp, "orbit_period", "experiment", positive=True)
-    if "experiment" in d and (stop_time is None) == (stop_orbits is None):
+    if "experiment" in d and ("stop_time" in exp) == ("stop_orbits" in exp):
         pr.add("experiment", "give exactly one of stop_time [s] or stop_orbits")
     algo = pr.string(exp, "algorithm", "experiment", default="gauss-seidel")
     if algo not in ALGORITHM_NAMES:
         pr.add("experiment.algorithm", f"must be one of {ALGORITHM_NAMES}, got {algo!r}")
-    extra = pr.integer(exp, "extrapolation", "experiment", 0)
-    if extra not in (0, 1, 2):
-        pr.add("experiment.extrapolation", f"must be 0, 1 or 2, got {extra!r}")
+    extra = exp.get("extrapolation", 0)
+    if isinstance(extra, bool) or extra not in (0, 1, 2) or not isinstance(extra, int):
+        pr.add("experiment.extrapolation", f"must be 0, 1 or 2 (the order of the input extrapolation), got {extra!r}")
+        extra = 0
     adaptive = None
     if "adaptive" in exp:
-        a = pr.keys(exp["adaptive"], _ADA, "experiment.adaptive")
-        adaptive = Adaptive(pr.number(a, "rtol", "experiment.adaptive", 1e-4),
-                          pr.number(a, "atol", "experiment.adaptive", 1e-8),
-                          pr.integer(a, "min_ticks", "experiment.adaptive", 1, 1),
-                          pr.integer(a, "max_ticks", "experiment.adaptive", 1024, 1))
+        adaptive = _adaptive(pr, exp["adaptive"])
     fmus = []
     raw = d.get("fmus", [])
     if not isinstance(raw, list) or not raw:
@@ -192,11 +189,18 @@ def scenario_from_dict(d: dict, file: Optional[str] = None) -> Scenario:
         if not isinstance(params, dict):
             pr.add(f"{key}.parameters", "must be a table of variable = value")
             params = {}
+        params = _flat_values(pr, params, f"{key}.parameters", arrays=False)
         ovr = f.get("overrides", {})
         if not isinstance(ovr, dict):
             pr.add(f"{key}.overrides", "must be a table of override name = value")
             ovr = {}
+        ovr = _flat_values(pr, ovr, f"{key}.overrides", arrays=True)
         fmus.append(FMUSpec(nm or f"fmu{i}", src or "", rate, dict(params), dict(ovr)))
+    if adaptive is not None:
+        for i, f in enumerate(fmus):
+            if f.rate != 1:
+                pr.add(f"fmus[{i}].rate", f"= {f.rate}: multi-rate cannot be combined with [experiment.adaptive] "
+                                          "(the adaptive step is common to all FMUs)")
     conns = []
     for i, c in enumerate(d.get("connections", [])):
         key = f"connections[{i}]"
@@ -226,11 +230,52 @@ def scenario_from_dict(d: dict, file: Optional[str] = None) -> Scenario:
         lim = pr.number(s, "limit", key, positive=True, required=True)
         if var and var.split(".", 1)[0] not in names:
             pr.add(f"{key}.variable", f"{var!r}: no FMU instance named {var.split('.', 1)[0]!r}")
+        verdict = pr.string(s, "verdict", key, default="tumbled")
+        if verdict not in STOP_VERDICTS:
+            pr.add(f"{key}.verdict", f"must be one of {', '.join(STOP_VERDICTS)}, got {verdict!r}")
         if var and lim:
-            stops.append(StopSpec(var, lim, pr.string(s, "verdict", key, default="tumbled")))
+            stops.append(StopSpec(var, lim, verdict))
+    if step and stop_time and step > stop_time * (1 + 1e-9):
+        pr.add("experiment.step", f"= {step:g} s is longer than experiment.stop_time = {stop_time:g} s")
     if step and interval and abs(interval / step - round(interval / step)) > 1e-9:
         pr.add("record.interval", f"{interval} s is not a whole number of communication steps ({step} s)")
     if pr.items:
         raise ConfigError(pr.items)
     return Scenario(name, desc, tuple(fmus), tuple(conns), step, stop_time, stop_orbits, orbit_period, algo, extra,
                     adaptive, tuple(variables), interval, tuple(stops), file)
+
+
+def _adaptive(pr: _P, table) -> Optional[Adaptive]:
+    """The [experiment.adaptive] table; every invalid setting named by its key."""
+    path = "experiment.adaptive"
+    a = pr.keys(table, _ADA, path)
+    if not isinstance(table, dict):
+        return None
+    n0 = len(pr.items)
+    vals = dict(rtol=pr.number(a, "rtol", path, 1e-4), atol=pr.number(a, "atol", path, 1e-8),
+                min_ticks=pr.integer(a, "min_ticks", path, 1, 1), max_ticks=pr.integer(a, "max_ticks", path, 1024, 1))
+    if len(pr.items) > n0:
+        return None
+    for name, msg in Adaptive.problems(**vals):
+        pr.add(f"{path}.{name}", msg)
+    return None if len(pr.items) > n0 else Adaptive(**vals)
+
+
+def _flat_values(pr: _P, table: dict, path: str, arrays: bool, prefix: str = "") -> dict:
+    """``{name: value}`` with dotted names: TOML reads an unquoted dotted key
+    (``B1.deploy_duration = 5``) as nested tables, which are joined back into
+    ``"B1.deploy_duration"``; each value a single boolean, number or string (or,
+    with ``arrays``, an array: override values such as vectors)."""
+    out: dict = {}
+    for k, v in table.items():
+        name = f"{prefix}{k}"
+        items = _flat_values(pr, v, path, arrays, name + ".").items() if isinstance(v, dict) else [(name, v)]
+        for n, x in items:
+            if n in out:
+                pr.add(f"{path}.{n}", "is given twice (once quoted, once as a dotted key)")
+            elif not (isinstance(x, (bool, int, float, str)) or (arrays and isinstance(x, list))):
+                what = "an array" if isinstance(x, list) else f"a {type(x).__name__}"
+                pr.add(f"{path}.{n}", f"is {what}; give a single boolean, number or string")
+            else:
+                out[n] = x
+    return out

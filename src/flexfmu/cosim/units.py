@@ -7,6 +7,7 @@ unit is created, never hard-coded.
 from __future__ import annotations
 
 import itertools
+import os
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
@@ -112,19 +113,29 @@ def _log_callbacks(messages: list, limit: Optional[int] = 50):
 
 class FMUUnit(Unit):
     """An FMI 2.0 co-simulation FMU instance through fmpy's ``FMU2Slave``;
-    its log is kept and the latest warnings/errors go into failure messages."""
+    its log is kept and the latest warnings/errors go into failure messages.
+
+    A file that is no usable FMU (see :mod:`flexfmu.fmi.fmufile`) raises :class:`UnitError`
+    whose ``detail`` says what is wrong and whose ``path`` is the file.  The FMU is extracted
+    into a temporary folder (unless ``unzip_dir`` is given), removed by :meth:`terminate` or
+    :meth:`close`, at the latest when the unit is garbage or the process exits."""
 
     def __init__(self, name: str, path: str, unzip_dir: Optional[str] = None, logger=None):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
+        import shutil
+        import weakref
 
         self.name = name
         self.path = str(path)
-        self.md = read_model_description(self.path)
-        if self.md.coSimulation is None:
-            raise UnitError(name, 0.0, f"{self.path} is not a co-simulation FMU")
-        self.unzip_dir = unzip_dir or extract(self.path)
+        self._fmu = None
+        self._instantiated = self._initialized = self._terminated = False
+        self._cleanup = None
+        self.md = self._description()
         cs = self.md.coSimulation
+        if unzip_dir is None:
+            unzip_dir = self._extract()
+            # removed with the unit, whatever happens to it (also at exit after a crash of the run)
+            self._cleanup = weakref.finalize(self, shutil.rmtree, unzip_dir, True)
+        self.unzip_dir = str(unzip_dir)
         self.can_get_set_state = bool(cs.canGetAndSetFMUstate)
         self.can_interpolate_inputs = bool(cs.canInterpolateInputs)
         deps = {}
@@ -136,10 +147,53 @@ class FMUUnit(Unit):
                              _num(v.start), deps.get(v.name, ()))
             for v in self.md.modelVariables
         }
-        self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
-                              modelIdentifier=cs.modelIdentifier, instanceName=name)
+        cwd = os.getcwd()
+        try:
+            from fmpy.fmi2 import FMU2Slave
+
+            self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
+                                  modelIdentifier=cs.modelIdentifier, instanceName=name)
+        except Exception as e:  # noqa: BLE001 - OSError of dlopen, a missing function, ...
+            os.chdir(cwd)                 # fmpy leaves the process in the binaries folder when the load fails
+            self._remove_folder()
+            lib = f"binaries/{_binary_platform()}/{cs.modelIdentifier}"
+            why = str(e).replace(self.unzip_dir + os.sep, "")          # the folder is gone: member names
+            raise self._file_error(f"its binary {lib} cannot be loaded: {why}") from None
         self._t = 0.0
         self.messages = []
+
+    def _file_error(self, detail: str) -> UnitError:
+        e = UnitError(self.name, 0.0, detail)
+        e.path = self.path
+        return e
+
+    def _description(self):
+        from ..fmi.fmufile import FMUFileError, read_description
+
+        try:
+            md = read_description(self.path, need_co_simulation=False)
+        except FMUFileError as e:
+            raise self._file_error("; ".join(e.problems)) from None
+        if md.coSimulation is None:
+            raise self._file_error("is not a co-simulation FMU")
+        return md
+
+    def _extract(self) -> str:
+        import shutil
+        import tempfile
+
+        from fmpy import extract
+
+        d = tempfile.mkdtemp(prefix="flexfmu_fmu_")
+        try:
+            return str(extract(self.path, unzipdir=d))
+        except Exception as e:  # noqa: BLE001 - zipfile, OS errors (disk full), fmpy's path checks
+            shutil.rmtree(d, ignore_errors=True)
+            raise self._file_error(f"cannot be extracted: {type(e).__name__}: {e}") from None
+
+    def _remove_folder(self) -> None:
+        if self._cleanup is not None:
+            self._cleanup()               # once: a weakref.finalize runs at most one time
 
     def _vrs(self, names):
         try:
@@ -159,6 +213,7 @@ class FMUUnit(Unit):
         self.messages: list = []
         self._callbacks = _log_callbacks(self.messages)
         self._call("fmi2Instantiate", lambda: self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True))
+        self._instantiated = True
 
     def setup(self, start_time, stop_time):
         self._t = start_time
@@ -169,6 +224,7 @@ class FMUUnit(Unit):
 
     def exit_initialization(self):
         self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
+        self._initialized = True
 
     def get(self, names):
         vrs, types = self._vrs(names)
@@ -209,11 +265,31 @@ class FMUUnit(Unit):
         self._call("fmi2FreeFMUstate", self._fmu.freeFMUstate, state)
 
     def terminate(self):
+        """fmi2Terminate (when initialized: FMI 2.0 allows it only then), fmi2FreeInstance,
+        and the extraction folder removed; a failing fmi2Terminate raises after all that."""
         try:
-            self._fmu.terminate()
+            if self._initialized and not self._terminated:
+                self._terminated = True
+                self._call("fmi2Terminate", self._fmu.terminate)
         finally:
-            self._fmu.freeInstance()
-            _SINKS.pop(getattr(self._callbacks, "_sink_key", None), None)
+            self.close()
+
+    def close(self) -> None:
+        """Free the instance (without fmi2Terminate) and remove the extraction folder; for
+        units that never ran, or after a failure.  Idempotent."""
+        try:
+            if self._instantiated:
+                self._instantiated = False
+                self._fmu.freeInstance()
+        finally:
+            _SINKS.pop(getattr(getattr(self, "_callbacks", None), "_sink_key", None), None)
+            self._remove_folder()
+
+
+def _binary_platform() -> str:
+    from ..fmi.fmufile import binary_platform
+
+    return binary_platform()[0]
 
 
 def _num(s):

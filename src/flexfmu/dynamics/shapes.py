@@ -87,6 +87,20 @@ def gauss01(n: int) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (x + 1.0), 0.5 * w
 
 
+def points_for_order(order: int) -> int:
+    """Fewest Gauss points on [0, 1] that resolve the shape functions up to ``order``.
+
+    A product phi_r phi_s (or phi_r'' phi_s'') oscillates like cos(2 beta_r xi)
+    with beta_r ~ (r - 1/2) pi, and an n-point rule integrates it only once n
+    exceeds about beta_r; below that the modal mass matrix of r shapes becomes
+    singular (12 shapes on 12 points: condition number 8e7, frequencies off by
+    a factor 1800; that made ``modes.z = 12`` blow up).  2 r + 4 points give the
+    clamped-free modal mass matrix to < 1e-6 relative and the frequencies to
+    < 1e-10 for every r <= 12 (measured; tests/catalogue/test_numerics.py).
+    """
+    return 2 * int(order) + 4
+
+
 def cumulative_slope_products(xi: np.ndarray, d1_fun, nsub: int = 16) -> np.ndarray:
     """G_kl(xi) = int_0^xi phi_k'(z) phi_l'(z) dz for shape derivative callables.
 

@@ -120,6 +120,21 @@ class _Branch:
     e_b: np.ndarray
     L: float
     shapes: list
+    order: int = 1             # highest shape order: sets the quadrature that resolves it
+
+
+def _gauss_rule(requested: int, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss points and weights on [0, 1] for a member whose highest shape has
+    ``order``: the requested count (options.quadrature), raised to
+    shapes.points_for_order(order) so that the highest shape is resolved (the
+    default 12 points resolve 4 shapes; 12 shapes need 28)."""
+    return shapes.gauss01(max(int(requested), shapes.points_for_order(order)))
+
+
+def _sub_rule(order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss rule of the foreshortening integrals int_0^xi phi_k' phi_l' (24 points,
+    more for shapes of high order)."""
+    return shapes.gauss01(max(24, shapes.points_for_order(order) + 4))
 
 
 def _shape_values(kind: str, r, xi):
@@ -160,7 +175,7 @@ def _branch_shapes(br: _Branch, xi: float, off: np.ndarray, n: int, stiffening: 
                     continue
                 fk = lambda z, rk=rk, kk=kk: _shape_values(kk, rk, z)[1][None, :]
                 fl = lambda z, rl=rl, kl=kl: _shape_values(kl, rl, z)[1][None, :]
-                zq, wq = shapes.gauss01(24)
+                zq, wq = _sub_rule(br.order)
                 z = zq * xi
                 g = float(np.sum(fk(z)[0] * fl(z)[0] * wq * xi))
                 H[:, k, l] += -sk * sl * dd * g / br.L * br.e_b
@@ -256,8 +271,8 @@ def _direction(kind: str, C: np.ndarray) -> np.ndarray:
 
 def _damping(K: np.ndarray, M: np.ndarray, zeta: float) -> np.ndarray:
     """Modal damping matrix M V diag(2 zeta omega) V^T M of the pair (K, M)."""
-    if zeta == 0.0 or K.size == 0:
-        return np.zeros_like(K)
+    if zeta == 0.0 or K.size == 0 or not (np.all(np.isfinite(K)) and np.all(np.isfinite(M))):
+        return np.zeros_like(K)          # a non-finite K is reported by _check_finite
     from scipy.linalg import eigh
 
     lam, V = eigh(K, M)
@@ -269,12 +284,18 @@ def build(sc: Spacecraft) -> SystemModel:
     """Assemble the point tables, stiffness and damping of a spacecraft."""
     if getattr(sc, "system_modes", None) is not None:
         return build_from_stage(sc)              # system-mode method (FE stage)
+    # an overflow is reported once, by _check_finite (ConfigError naming the coordinates)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        return _build_members(sc)
+
+
+def _build_members(sc: Spacecraft) -> SystemModel:
+    """build() of a central body with members (the component-mode method)."""
     coords = coordinates_of(sc)
     layout = StateLayout(tuple(coords), tuple(w.name for w in sc.wheels))
     n = layout.n
     stiff = sc.options.stiffening
     nq = sc.options.quadrature
-    xg, wg = shapes.gauss01(nq)
     C_BS = np.eye(3) if sc.orientation == "in-plane" else rot_z(-np.pi / 2)
 
     pts_m, pts_rho, pts_Phi, pts_H = [], [], [], []
@@ -315,14 +336,15 @@ def build(sc: Spacecraft) -> SystemModel:
                 d = C_BS @ (E2 if c.kind == "bending_y" else E3)
                 sign = 1.0 if c.symmetric else sgn_b
                 shp.append((k, c.kind, c.order, d, sign))
-            brs.append(_Branch(np.zeros(3), sgn_b * e1, Lb, shp))
+            brs.append(_Branch(np.zeros(3), sgn_b * e1, Lb, shp, max([coords[k].order for k in ks] + [1])))
+        xg, wg = _gauss_rule(nq, brs[0].order)
         branches[CENTRAL] = brs
         lengths[CENTRAL] = beam.length
         Mown = np.zeros((n, n))
         for br in brs:
             frac = 0.5 + np.sign(br.e_b @ e1) * xg / 2.0          # fraction of the full length
             mu = beam.mass_per_length(frac)
-            for j in range(nq):
+            for j in range(xg.size):
                 Psi, Th, Ho = _branch_shapes(br, xg[j], np.zeros(3), n, stiff)
                 x0 = br.e_b * xg[j] * Lb
                 Phi, H = _compose(zero_T, zero_T, zero_H, x0, Psi, Ho, stiff)
@@ -378,20 +400,22 @@ def build(sc: Spacecraft) -> SystemModel:
         shp = [(k, coords[k].kind, fe.get((coords[k].kind, coords[k].order), coords[k].order),
                 _direction(coords[k].kind, C), 1.0) for k in ks]
         length = m.initial_length()
-        br = _Branch(frame.o0, C @ E1, length, shp)
+        br = _Branch(frame.o0, C @ E1, length, shp, max([coords[k].order for k in ks] + [1]))
+        xg, wg = _gauss_rule(nq, br.order)
         branches[m.name] = [br]
         lengths[m.name] = length
         offs, wts = _cross_section(m)
         if m.deploy is not None:
             deploying.append(_deploying_member(m, frame, C, br, ks, n, xg, wg, offs, wts))
-            dep_rows.append(dict(index=len(deploying) - 1, br=br, offs=[C @ o for o in offs], wts=wts))
+            dep_rows.append(dict(index=len(deploying) - 1, br=br, offs=[C @ o for o in offs], wts=wts,
+                                 xg=xg, wg=wg))
             _initial_shape(p0, ks, coords, deploying[-1].K_hat / length**3,
                            _own_mass(br, xg, wg, m.mass_per_length.mean() * length, n), m.initial_modes,
                            m.initial_tip, tips, m.name)
             continue
         mu = m.mass_per_length(xg)
         Mown = np.zeros((n, n))
-        for j in range(nq):
+        for j in range(xg.size):
             for off_l, wt in zip(offs, wts):
                 off = C @ off_l
                 Psi, Th, Ho = _branch_shapes(br, xg[j], off, n, stiff)
@@ -407,12 +431,14 @@ def build(sc: Spacecraft) -> SystemModel:
 
     static = PointSet(np.array(pts_m), np.array(pts_rho), np.array(pts_Phi),
                       np.array(pts_H) if stiff else None)
-    dep_set = _deploying_set(dep_rows, deploying, n, xg, wg, stiff) if deploying else None
+    dep_set = _deploying_set(dep_rows, deploying, n, stiff) if deploying else None
 
     probes = {}
     for pt in sc.points:
         probes[pt.name] = _probe(pt, frames, branches, lengths, cen, C_BS, n, stiff)
 
+    _check_finite(sc, layout, K=K, D=D, p0=p0, pdot0=pd0, point_masses=static.m, point_positions=static.rho0,
+                  point_shapes=static.Phi, **{f"{d.name}_stiffness": d.K_hat for d in deploying})
     mass = float(static.m.sum()) + sum(d.mu * d.length for d in deploying)
     wa = np.array([C_BS @ (np.asarray(w.axis, float) / np.linalg.norm(w.axis)) for w in sc.wheels]).reshape(-1, 3)
     return SystemModel(
@@ -423,6 +449,27 @@ def build(sc: Spacecraft) -> SystemModel:
         gravity=sc.options.gravity, stiffening=stiff, C_BS=C_BS, tips=tips, probes=probes,
         member_lengths=lengths, p0=p0, pdot0=pd0,
     )
+
+
+def _check_finite(sc: Spacecraft, layout: StateLayout, **arrays) -> None:
+    """ConfigError if an assembled array is not finite: every input is finite, so a
+    property or length at the edge of double precision overflowed (e.g. EI / l^3
+    with l = 1e-200 m).  Names the array and, for (n, n) matrices, the coordinates."""
+    from ..config.errors import ConfigError, Problem
+
+    problems = []
+    for what, a in arrays.items():
+        a = np.asarray(a, float)
+        if np.all(np.isfinite(a)):
+            continue
+        where = ""
+        if layout.n and a.shape in ((layout.n,), (layout.n, layout.n)):
+            bad = np.unique(np.nonzero(~np.isfinite(a.reshape(layout.n, -1)))[0])
+            where = " at " + ", ".join(layout.names[i] for i in bad)
+        problems.append(Problem(what, f"non-finite values{where}: a property or length of the description is "
+                                "too large or too small for double precision"))
+    if problems:
+        raise ConfigError([Problem(p.key, p.message, f"spacecraft {sc.name!r}") for p in problems])
 
 
 def _topological(sc: Spacecraft) -> list[Member]:
@@ -513,6 +560,8 @@ def _initial_shape(p0, ks, coords, K, Mown, initial_modes, initial_tip, tips, me
         tip = initial_tip[i]
         if tip and not initial_modes:
             cand = [k for k in sel if coords[k].symmetric] or sel
+            if not (np.all(np.isfinite(K[np.ix_(cand, cand)])) and np.all(np.isfinite(Mown[np.ix_(cand, cand)]))):
+                continue                 # reported by _check_finite
             lam, V = eigh(K[np.ix_(cand, cand)], Mown[np.ix_(cand, cand)])
             vec = V[:, 0] / V[:, 0].sum()
             p0[cand] = tip * vec
@@ -539,10 +588,12 @@ def _deploying_member(m: Member, frame: _Frame, C, br: _Branch, ks, n, xg, wg, o
                            m.deploy.from_length, Khat, Dhat)
 
 
-def _deploying_set(rows, members, n, xg, wg, stiff) -> DeployingSet:
+def _deploying_set(rows, members, n, stiff) -> DeployingSet:
     mem, xi, w, off, Phi, dPhi, ddPhi, G, dG, ddG = ([] for _ in range(10))
     for row in rows:
         br = row["br"]
+        xg, wg = row["xg"], row["wg"]
+        zq, wq = _sub_rule(br.order)
         bend = [(k, r, d) for (k, kd, r, d, s) in br.shapes]
         for j in range(len(xg)):
             P = np.zeros((3, n)); dP = np.zeros((3, n)); ddP = np.zeros((3, n))
@@ -557,7 +608,6 @@ def _deploying_set(rows, members, n, xg, wg, stiff) -> DeployingSet:
                     dd = float(dk @ dl)
                     if dd == 0.0:
                         continue
-                    zq, wq = shapes.gauss01(24)
                     z = zq * xg[j]
                     g[k, l] = dd * float(np.sum(shapes.bending(rk, z)[1] * shapes.bending(rl, z)[1] * wq * xg[j]))
                     f1k, f2k = vals[k][0], vals[k][1]

@@ -22,19 +22,26 @@ Steps per FMU:
    ``<InitialUnknowns>`` (true dependencies), state get/set/serialize
    capabilities, and a GUID hashed from the content (script, resources,
    variable list) so that rebuilding the same source gives the same GUID;
-   the zip is rewritten with sorted entries and fixed timestamps.
+   the zip is rewritten with sorted entries and fixed timestamps, with the GUID also in
+   ``resources/flexfmu_guid.txt`` (the status shim checks the host's GUID against it);
+4. write it atomically (a temporary file in the FMU folder, then ``os.replace``) under an
+   exclusive ``fcntl.flock`` on ``<folder>/.<name>.fmu.lock``: concurrent builds and runs
+   sharing one FMU folder never read a half-written FMU, and a build that waited while
+   another wrote the same current FMU reuses it.
 """
 from __future__ import annotations
 
 import hashlib
 import importlib.util
 import json
+import os
 import re
 import shutil
 import sys
 import tempfile
 import uuid
 import zipfile
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Iterable, Optional, Union
 from xml.dom.minidom import parseString
@@ -249,18 +256,67 @@ def _load_slave(script: Path, cls: str, resources: Path):
     return getattr(mod, cls)(instance_name="flexfmu-build", resources=str(resources))
 
 
-def _rewrite_zip(src: Path, dest: Path, md: bytes) -> None:
+GUID_FILE = "resources/flexfmu_guid.txt"    # the GUID where every host extracts it (the status shim checks it)
+
+
+def _rewrite_zip(src: Path, dest: Path, md: bytes, guid: str) -> None:
+    """``src`` with the new modelDescription.xml ``md`` and the GUID file, into the open
+    file or path ``dest``: sorted entries, fixed timestamps (a rebuild gives the same bytes)."""
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
         for info in sorted(zin.infolist(), key=lambda i: i.filename):
-            if info.filename == "modelDescription.xml" or info.is_dir():
+            if info.filename in ("modelDescription.xml", GUID_FILE) or info.is_dir():
                 continue
             zi = zipfile.ZipInfo(info.filename.replace("\\", "/"), date_time=(1980, 1, 1, 0, 0, 0))
             zi.external_attr = info.external_attr
             zi.compress_type = zipfile.ZIP_DEFLATED
             zout.writestr(zi, zin.read(info.filename))
-        zi = zipfile.ZipInfo("modelDescription.xml", date_time=(1980, 1, 1, 0, 0, 0))
-        zi.compress_type = zipfile.ZIP_DEFLATED
-        zout.writestr(zi, md)
+        for name, data in ((GUID_FILE, (guid + "\n").encode("ascii")), ("modelDescription.xml", md)):
+            zi = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+            zi.compress_type = zipfile.ZIP_DEFLATED
+            zout.writestr(zi, data)
+
+
+@contextmanager
+def _build_lock(out: Path, fmu_name: str):
+    """Exclusive lock (``fcntl.flock``) on ``out/.<fmu_name>.fmu.lock`` while an FMU is built:
+    concurrent builds of one FMU into one folder take turns.  Without fcntl (Windows) no lock;
+    the atomic replace still keeps readers from a half-written file."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    with open(out / f".{fmu_name}.fmu.lock", "a+b") as f:
+        fcntl.flock(f.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+
+
+def _write_atomically(dest: Path, write) -> None:
+    """``write(file)`` into a temporary file beside ``dest``, flushed to disk, then renamed
+    over ``dest`` (``os.replace``): a reader sees the old FMU or the new one, never a part."""
+    tmp = dest.parent / f".{dest.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
+    fd = os.open(tmp, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o666)      # the umask applies, as to a plain open
+    try:
+        with os.fdopen(fd, "w+b") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, dest)
+    except BaseException:
+        with suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def _stat_key(p: Path):
+    try:
+        st = p.stat()
+    except OSError:
+        return None
+    return (st.st_ino, st.st_mtime_ns, st.st_size)
 
 
 def _content_guid(zip_path: Path, variables: list[dict]) -> str:
@@ -276,11 +332,8 @@ def _content_guid(zip_path: Path, variables: list[dict]) -> str:
 
 def _build(kind: str, module: str, out: Path, fmu_name: str, toml_text: Optional[str],
            default_experiment: dict, model_name: str) -> Path:
-    from pythonfmu import __version__ as pfmu_version
-    from pythonfmu.builder import FmuBuilder
-
-    from .shim import install_status_shim
-
+    """Build ``out/<fmu_name>.fmu`` under the folder's build lock, written atomically; a build
+    that waited for the lock while another process wrote a current FMU there reuses it."""
     try:
         from importlib.metadata import version
         ff_version = version("flexfmu")
@@ -289,6 +342,21 @@ def _build(kind: str, module: str, out: Path, fmu_name: str, toml_text: Optional
 
     cls = _camel(module)
     out.mkdir(parents=True, exist_ok=True)
+    dest = out / f"{fmu_name}.fmu"
+    before = _stat_key(dest)
+    with _build_lock(out, fmu_name):
+        if _stat_key(dest) != before and fmu_is_current(dest, toml_text):
+            return dest                  # built by a concurrent build while this one waited for the lock
+        return _build_locked(kind, module, cls, dest, toml_text, default_experiment, model_name, ff_version)
+
+
+def _build_locked(kind: str, module: str, cls: str, dest: Path, toml_text: Optional[str], default_experiment: dict,
+                  model_name: str, ff_version: str) -> Path:
+    from pythonfmu import __version__ as pfmu_version
+    from pythonfmu.builder import FmuBuilder
+
+    from .shim import install_status_shim
+
     path_before = list(sys.path)
     with tempfile.TemporaryDirectory(prefix="flexfmu_build_") as td:
         tmp = Path(td)
@@ -321,8 +389,7 @@ def _build(kind: str, module: str, out: Path, fmu_name: str, toml_text: Optional
             variables=variables, initial_deps=deps, output_deps=out_deps, log_categories=log_categories,
             default_experiment=default_experiment,
             generation_tool=f"flexfmu {ff_version} (PythonFMU {pfmu_version})")
-        dest = out / f"{fmu_name}.fmu"
-        _rewrite_zip(raw, dest, md)
+        _write_atomically(dest, lambda f: _rewrite_zip(raw, f, md, guid))
     return dest
 
 

@@ -24,7 +24,6 @@ master evaluates spacecraft -> controller -> spacecraft without a loop.
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 
@@ -41,7 +40,7 @@ import numpy as np  # noqa: E402
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real  # noqa: E402
 from pythonfmu.enums import Fmi2Status  # noqa: E402
 
-from flexfmu.fmi.slavebase import SlaveChecks  # noqa: E402
+from flexfmu.fmi.slavebase import SlaveChecks, pack_state, unpack_state  # noqa: E402
 
 from flexfmu.config import loads_spacecraft  # noqa: E402
 from flexfmu.dynamics.linear import linearize, state_names  # noqa: E402
@@ -67,6 +66,15 @@ class ControllerSlave(Fmi2Slave):
     # shared with the other slaves (the pythonfmu binary needs `class X(Fmi2Slave):` literally)
     _check_model_description = SlaveChecks._check_model_description
     variable_table = SlaveChecks.variable_table
+    # FMI calling rules pythonfmu does not check (logged at fmi2Error, see slavebase)
+    _meta, _refuse, _type_problem = SlaveChecks._meta, SlaveChecks._refuse, SlaveChecks._type_problem
+    _set_problem, _checked_set, _checked_get = SlaveChecks._set_problem, SlaveChecks._checked_set, SlaveChecks._checked_get
+    get_real, get_integer, get_boolean, get_string = (SlaveChecks.get_real, SlaveChecks.get_integer,
+                                                      SlaveChecks.get_boolean, SlaveChecks.get_string)
+    set_real, set_integer, set_boolean, set_string = (SlaveChecks.set_real, SlaveChecks.set_integer,
+                                                      SlaveChecks.set_boolean, SlaveChecks.set_string)
+    _state_identity, _foreign_state = SlaveChecks._state_identity, SlaveChecks._foreign_state
+    _refuse_foreign_state = SlaveChecks._refuse_foreign_state
 
     author = "flexfmu"
     description = "Attitude controller (PD or LQR from the linear model, set points, saturation, sample period)"
@@ -287,9 +295,12 @@ class ControllerSlave(Fmi2Slave):
         st = {k: (dict(v) if isinstance(v, dict) else (list(v) if isinstance(v, list) else v))
               for k, v in ((k, getattr(self, k)) for k in _STATE_KEYS)}
         st["_gain"] = None if self._K is None else [self._K.tolist(), self._x_op.tolist(), self._u_op.tolist()]
+        st.update(self._state_identity())
         return st
 
     def _set_fmu_state(self, state):
+        if self._refuse_foreign_state(state):
+            return
         try:
             self._set_fmu_state_unsafe(state)
         except Exception as e:  # noqa: BLE001 - never raised into pythonfmu
@@ -308,11 +319,8 @@ class ControllerSlave(Fmi2Slave):
 
     @staticmethod
     def _fmu_state_to_bytes(state) -> bytes:
-        return json.dumps(state).encode("utf-8")
+        return pack_state(state)
 
     @staticmethod
     def _fmu_state_from_bytes(state: bytes):
-        try:
-            return json.loads(state.decode("utf-8"))
-        except Exception as e:  # noqa: BLE001 - never raised into pythonfmu
-            return {"_invalid": f"cannot decode a serialized FMU state: {e}"}
+        return unpack_state(state)          # {"_invalid": why} for bytes that are not a state (never raises)

@@ -10,7 +10,6 @@ spacecraft FMU's inputs of the same names.
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 
@@ -25,7 +24,7 @@ _FLEXFMU_NOTE = _bootstrap_flexfmu(_HERE)
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real  # noqa: E402
 from pythonfmu.enums import Fmi2Status  # noqa: E402
 
-from flexfmu.fmi.slavebase import SlaveChecks  # noqa: E402
+from flexfmu.fmi.slavebase import SlaveChecks, pack_state, unpack_state  # noqa: E402
 
 from flexfmu.orbit import MU_EARTH, KeplerOrbit  # noqa: E402
 
@@ -58,6 +57,15 @@ class OrbitSlave(Fmi2Slave):
     # shared with the other slaves (the pythonfmu binary needs `class X(Fmi2Slave):` literally)
     _check_model_description = SlaveChecks._check_model_description
     variable_table = SlaveChecks.variable_table
+    # FMI calling rules pythonfmu does not check (logged at fmi2Error, see slavebase)
+    _meta, _refuse, _type_problem = SlaveChecks._meta, SlaveChecks._refuse, SlaveChecks._type_problem
+    _set_problem, _checked_set, _checked_get = SlaveChecks._set_problem, SlaveChecks._checked_set, SlaveChecks._checked_get
+    get_real, get_integer, get_boolean, get_string = (SlaveChecks.get_real, SlaveChecks.get_integer,
+                                                      SlaveChecks.get_boolean, SlaveChecks.get_string)
+    set_real, set_integer, set_boolean, set_string = (SlaveChecks.set_real, SlaveChecks.set_integer,
+                                                      SlaveChecks.set_boolean, SlaveChecks.set_string)
+    _state_identity, _foreign_state = SlaveChecks._state_identity, SlaveChecks._foreign_state
+    _refuse_foreign_state = SlaveChecks._refuse_foreign_state
 
     author = "flexfmu"
     description = "Keplerian orbit: true anomaly, rates, radius and mu/R^3 for the flexfmu spacecraft FMUs"
@@ -147,10 +155,12 @@ class OrbitSlave(Fmi2Slave):
             return False
 
     def _get_fmu_state(self):
-        return {"_t": self._t, "_p": dict(self._p), "_y": list(self._y), "_initialized": self._initialized,
-                "_init_error": self._init_error}
+        return {**self._state_identity(), "_t": self._t, "_p": dict(self._p), "_y": list(self._y),
+                "_initialized": self._initialized, "_init_error": self._init_error}
 
     def _set_fmu_state(self, state):
+        if self._refuse_foreign_state(state):
+            return
         try:
             self._set_fmu_state_unsafe(state)
         except Exception as e:  # noqa: BLE001 - never raised into pythonfmu
@@ -169,11 +179,8 @@ class OrbitSlave(Fmi2Slave):
 
     @staticmethod
     def _fmu_state_to_bytes(state) -> bytes:
-        return json.dumps(state).encode("utf-8")
+        return pack_state(state)
 
     @staticmethod
     def _fmu_state_from_bytes(state: bytes):
-        try:
-            return json.loads(state.decode("utf-8"))
-        except Exception as e:  # noqa: BLE001 - never raised into pythonfmu
-            return {"_invalid": f"cannot decode a serialized FMU state: {e}"}
+        return unpack_state(state)          # {"_invalid": why} for bytes that are not a state (never raises)

@@ -6,7 +6,12 @@ of raising.  The shim, a small C library compiled here with the system C
 compiler, becomes ``binaries/linux64/<modelIdentifier>.so``; pythonfmu's library
 is kept beside it as ``<modelIdentifier>_pythonfmu.so``.  It forwards every FMI
 call and turns a message logged at fmi2Error (fmi2Discard) during a call into that
-call's status (see docs/fmu-status.md).  The win64 DLL stays stock pythonfmu.
+call's status (see docs/fmu-status.md).  It also enforces what pythonfmu does not:
+the FMI 2.0 co-simulation calling sequence (a call in the wrong state is fmi2Error
+with a message), the GUID at fmi2Instantiate, the header of a serialized FMU state,
+refusal of calls on a freed instance; and it defuses pythonfmu's use-after-free at
+process exit (the comment at the top of status_shim.c).  The win64 DLL stays stock
+pythonfmu.
 
 The shim does not depend on the FMU: it is compiled once per process (cached by
 the hash of the C source), and the compiler output is byte-identical across

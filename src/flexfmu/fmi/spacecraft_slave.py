@@ -49,7 +49,7 @@ from scipy.integrate import solve_ivp  # noqa: E402
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real  # noqa: E402
 from pythonfmu.enums import Fmi2Status  # noqa: E402
 
-from flexfmu.fmi.slavebase import SlaveChecks  # noqa: E402
+from flexfmu.fmi.slavebase import SlaveChecks, pack_state, unpack_state  # noqa: E402
 
 from flexfmu.config import loads_spacecraft  # noqa: E402
 from flexfmu.dynamics.attitude import dcm_to_euler, quat_to_dcm  # noqa: E402
@@ -126,6 +126,15 @@ class SpacecraftSlave(Fmi2Slave):
     # shared with the other slaves (the pythonfmu binary needs `class X(Fmi2Slave):` literally)
     _check_model_description = SlaveChecks._check_model_description
     variable_table = SlaveChecks.variable_table
+    # FMI calling rules pythonfmu does not check (logged at fmi2Error, see slavebase)
+    _meta, _refuse, _type_problem = SlaveChecks._meta, SlaveChecks._refuse, SlaveChecks._type_problem
+    _set_problem, _checked_set, _checked_get = SlaveChecks._set_problem, SlaveChecks._checked_set, SlaveChecks._checked_get
+    get_real, get_integer, get_boolean, get_string = (SlaveChecks.get_real, SlaveChecks.get_integer,
+                                                      SlaveChecks.get_boolean, SlaveChecks.get_string)
+    set_real, set_integer, set_boolean, set_string = (SlaveChecks.set_real, SlaveChecks.set_integer,
+                                                      SlaveChecks.set_boolean, SlaveChecks.set_string)
+    _state_identity, _foreign_state = SlaveChecks._state_identity, SlaveChecks._foreign_state
+    _refuse_foreign_state = SlaveChecks._refuse_foreign_state
 
     author = "flexfmu"
     description = "Flexible orbiting spacecraft: libration, elastic modes and deployment (flexfmu)"
@@ -347,6 +356,7 @@ class SpacecraftSlave(Fmi2Slave):
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._t0 = float(start_time)
         self._t = self._t0
+        self._tolerance = tolerance
 
     def _start_state(self):
         x = initial_state(self._model, _OrbitAtStart(self._u["theta_dot"], self._u["mu_over_R3"]))
@@ -397,6 +407,10 @@ class SpacecraftSlave(Fmi2Slave):
             self._y_full = True
             self._u_out = dict(self._u)
             self._initialized = True
+            tol = getattr(self, "_tolerance", None)
+            if tol is not None and tol != self._p["rtol"]:     # not silently: the host asked for it
+                self.log(f"{self.instance_name}: the tolerance {tol!r} of fmi2SetupExperiment is not used: the "
+                         f"parameter rtol = {self._p['rtol']!r} sets the integration tolerance", Fmi2Status.warning)
         except Exception as e:  # noqa: BLE001 - reported to the host
             changed = ", ".join(f"{n} = {v!r}" + (f" (override {self._par_meta[n][0]})" if self._par_meta[n][0] else "")
                                 for n, v in self._p.items() if v != self._defaults[n])
@@ -535,9 +549,12 @@ class SpacecraftSlave(Fmi2Slave):
             st[k] = v.copy() if isinstance(v, (np.ndarray, dict)) else v
         st["_model_overrides"] = self._overrides() if self._initialized else {}
         st["_model_obj"] = self._model
+        st.update(self._state_identity())
         return st
 
     def _set_fmu_state(self, state):
+        if self._refuse_foreign_state(state):
+            return
         try:
             self._set_fmu_state_unsafe(state)
         except Exception as e:  # noqa: BLE001 - never raised into pythonfmu
@@ -567,11 +584,8 @@ class SpacecraftSlave(Fmi2Slave):
     def _fmu_state_to_bytes(state) -> bytes:
         # json writes floats with repr: exact round trip, so a restored state is bitwise identical
         d = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in state.items() if k != "_model_obj"}
-        return json.dumps(d).encode("utf-8")
+        return pack_state(d)
 
     @staticmethod
     def _fmu_state_from_bytes(state: bytes):
-        try:
-            return json.loads(state.decode("utf-8"))
-        except Exception as e:  # noqa: BLE001 - never raised into pythonfmu
-            return {"_invalid": f"cannot decode a serialized FMU state: {e}"}
+        return unpack_state(state)          # {"_invalid": why} for bytes that are not a state (never raises)
