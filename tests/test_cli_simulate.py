@@ -88,7 +88,7 @@ def test_interrupted_simulation_keeps_what_it_computed(monkeypatch):
         return real(model_, t, *a, **k)
 
     monkeypatch.setattr(sim, "derivative", interrupting)
-    res = simulate(model, sc.orbit.to_orbit(), 1000.0, output_interval=10.0)
+    res = simulate(model, sc.orbit.to_orbit(), 1000.0, output_interval=10.0, engine="python")
     assert res.status == -2 and "interrupted" in res.message
     # the samples of every step before the interruption (the step that crossed t = 300 s is lost)
     assert 250.0 <= res.t[-1] <= 300.0 and res.t[0] == 0.0

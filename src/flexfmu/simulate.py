@@ -30,6 +30,7 @@ from typing import Callable, Optional
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, OdeSolver, Radau
 
+from . import native
 from .config.model import Spacecraft
 from .dynamics.attitude import dcm_to_quat, euler_rate_matrix, euler_to_dcm
 from .dynamics.deployment import breakpoints
@@ -47,7 +48,7 @@ MAX_STOP_TIME = 1e9            # s (31.7 years): beyond, a typo rather than a st
 MIN_STOP_TIME = 1e-6           # s
 MAX_SAMPLES = 10_000_000       # rows: ~ 4 GB of outputs for pmc
 MIN_RTOL = 100 * np.finfo(float).eps   # scipy's floor: below it the solvers clamp silently
-STATUS_NAMES = {0: "completed", -1: "failed", -2: "interrupted"}
+STATUS_NAMES = {0: "completed", 1: "tumbled", -1: "failed", -2: "interrupted"}
 
 
 @dataclass
@@ -443,10 +444,18 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
              sink: Optional[Callable[[np.ndarray, np.ndarray], None]] = None,
              should_stop: Optional[Callable[[], bool]] = None,
              warn: Optional[Callable[[str], None]] = None,
-             flush_every: float = 0.5) -> SimulationResult:
+             flush_every: float = 0.5, engine: str = "auto") -> SimulationResult:
     """Integrate from 0 to ``stop_time`` [s] and sample the outputs every
     ``output_interval`` [s] (default stop_time / 500), always including
     ``stop_time`` (a shorter last interval).
+
+    ``engine``: ``"c"`` integrates in the compiled core
+    (:func:`flexfmu.propagate.simulate_native`: DOP853 in C, one call per
+    chunk of 1/50 of the run), ``"python"`` steps scipy's solver over the
+    reference equations; ``"auto"`` (default) takes C for DOP853 when the core
+    is available (:func:`flexfmu.native.available`), else Python.  The two
+    take the same steps and agree to round-off amplified by the step control
+    (measured 5e-10 of the peak, tests/native/test_propagate.py).
 
     ``progress(fraction)`` is called after every solver step; ``sink(t, y)``
     receives the samples in chunks as they are computed (at least every
@@ -456,6 +465,15 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
     A KeyboardInterrupt during the run also ends it as interrupted.
     Raises ValueError on bad times, method or tolerances, before any work.
     """
+    if engine not in ("auto", "c", "python"):
+        raise ValueError(f"engine must be 'auto', 'c' or 'python', got {engine!r}")
+    if use_core(method, engine):
+        # imported here: propagate builds on this module's checks and result type
+        from .propagate import simulate_native
+
+        return simulate_native(model, orbit, stop_time, output_interval=output_interval, rtol=rtol, atol=atol,
+                               inputs=inputs, x0=x0, progress=progress, sink=sink, should_stop=should_stop,
+                               warn=warn)
     stop_time, dt = check_times(stop_time, output_interval)
     solver_cls, rtol, notes = check_solver(method, rtol, atol)
     u = inputs if inputs is not None else Inputs.zero(model)
@@ -546,6 +564,21 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
         message = f"completed with {len(warnings_)} warning{'s' if len(warnings_) > 1 else ''}"
     return SimulationResult(t_all, Y, sampler.names, sampler.units, X, status, message,
                             _time.perf_counter() - wall0, counter[0], warnings_, t_reached, t_out.size)
+
+
+def use_core(method: str, engine: str = "auto") -> bool:
+    """Whether simulate runs in the compiled core: DOP853 only (the C integrator);
+    ``engine="c"`` insists (ValueError naming why it cannot), ``"python"`` declines."""
+    if engine == "python":
+        return False
+    dop = isinstance(method, str) and method.upper() == "DOP853"
+    if engine == "c":
+        if not dop:
+            raise ValueError(f"engine 'c' integrates with DOP853 only, got method {method!r}")
+        if not native.available():
+            raise ValueError(f"engine 'c': the compiled core is not available ({native.unavailable_reason()})")
+        return True
+    return dop and native.available()
 
 
 def _segments(model: SystemModel, stop_time: float) -> tuple[list, set]:

@@ -1,14 +1,11 @@
 """Models, states and inputs shared by the tests of the compiled core (tests/native)."""
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from flexfmu import native
-from flexfmu.config.model import (CentralBody, Distribution, Joint, Member, Modes, Options, Profile, Spacecraft,
+from flexfmu.config.model import (CentralBeam, CentralBody, Distribution, Joint, Member, Modes, Options, Profile, Spacecraft,
                                   Wheel)
 from flexfmu.dynamics.eom import Inputs
 from flexfmu.native import build as native_build
@@ -17,16 +14,24 @@ U = Distribution.uniform
 TOL = 1e-12
 
 
-def _fast_kernel_module():
-    """tests/test_fast_kernel.py, for its configuration matrix (tree)."""
-    path = Path(__file__).resolve().parents[1] / "test_fast_kernel.py"
-    spec = importlib.util.spec_from_file_location("_fast_kernel_matrix", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-tree = _fast_kernel_module()._tree
+def tree(stiff: bool, gravity: bool, deploy: bool) -> Spacecraft:
+    """The configuration matrix of the retired numba-kernel test (tests/test_fast_kernel.py):
+    a deploying or fixed plate, a tapered beam with torsion carrying a hinged beam, a central
+    free-free beam, two wheels (torque and speed mode), CM offset and products of inertia."""
+    prof = Profile(3.0, 9.0, 200.0, 10.0) if deploy else None
+    members = (
+        Member("B1", "Bc", "plate", 9.0, U(5.0), position=(0.1, 2.0, 0.0), axis=(0, 1, 0), normal=(0, 0, 1),
+               width=2.0, EI_z=U(4000.0), modes=Modes(z=2), damping_ratio=0.01, deploy=prof),
+        Member("B2", "Bc", "beam", 8.0, Distribution((6.0, 2.0), (0.0, 1.0)), position=(0.0, -2.0, 0.3),
+               axis=(0, -1, 0), normal=(1, 0, 0), EI_y=Distribution((9e3, 3e3), (0.0, 1.0)), EI_z=U(5e3),
+               GJ=U(2e3), polar_inertia_per_length=U(0.4), modes=Modes(y=2, z=1, torsion=1)),
+        Member("B3", "B2", "beam", 3.0, U(2.0), position=(6.0, 0.0, 0.2), axis=(0, 0, 1), normal=(1, 0, 0),
+               EI_y=U(800.0), modes=Modes(y=1), joint=Joint("hinge", (0, 1, 0), 50.0, 1.0)),
+    )
+    beam = None if deploy else CentralBeam(6.0, U(20.0), EI_y=U(1e5), EI_z=U(1e5), modes=Modes(y=2, z=1))
+    return Spacecraft("t", CentralBody(800.0, (400.0, 300.0, 350.0, 5.0, 3.0, 2.0), cm=(0.1, 0.0, 0.05), beam=beam),
+                      members, wheels=(Wheel("w1", (0, 0, 1), 0.2, 100.0), Wheel("w2", (1, 1, 0), 0.1, 50.0, "speed")),
+                      options=Options(stiffening=stiff, gravity=gravity, quadrature=8))
 
 
 @pytest.fixture(scope="module")

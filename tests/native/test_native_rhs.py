@@ -1,7 +1,7 @@
 """The compiled right-hand side (flexfmu.native.Core) equals the reference
 flexfmu.dynamics.eom.evaluate to 1e-12 of the scale of each state-derivative
 component (its largest magnitude over the states compared), on the
-configuration matrix of tests/test_fast_kernel.py and on hinges, sliders,
+configuration matrix of native_cases.tree (the retired tests/test_fast_kernel.py) and on hinges, sliders,
 plates, tapered members, wheels in both modes, system modes, deployment and
 retrieval (constant-velocity and trapezoidal profiles), and the built-in
 spacecraft, at random states with nonzero torques, Q and wheel inputs."""

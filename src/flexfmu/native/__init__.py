@@ -1,4 +1,6 @@
-"""The compiled core (C99, ``c/flexcore.c``) and its Python binding.
+"""The compiled core (C99: ``c/flexcore.c`` equations and outputs, ``c/dop853.c`` the
+integrator, ``c/propagate.c`` the integration loop of one chunk) and its Python binding.
+:class:`Core` evaluates one model; :mod:`flexfmu.propagate` drives ``propagate.c``.
 
 Binding: ``ctypes``.  The C sources include no ``Python.h``, so the very same
 files compile into native FMUs (where no Python exists) and into this
@@ -27,7 +29,8 @@ import numpy as np
 from . import build as _build
 from .block import Block, layout_fields, pack
 
-__all__ = ["Core", "available", "unavailable_reason", "library", "pack", "Block", "NativeUnavailable"]
+__all__ = ["Core", "available", "unavailable_reason", "library", "pack", "Block", "NativeUnavailable", "Advance",
+           "Orbit"]
 
 FC_OK, FC_ERR_BLOCK, FC_ERR_SINGULAR, FC_ERR_WORK = 0, 1, 2, 3
 
@@ -51,6 +54,45 @@ class _Call(ctypes.Structure):
                 ("n2", ctypes.c_double)]
 
 
+# c/propagate.h: statuses, orbit modes, tumble axes, call flags
+FP_OK, FP_TUMBLED, FP_FAILED, FP_BAD_INPUT = 0, 1, -1, -2
+FP_ORBIT_HELD, FP_ORBIT_KEPLER = 0, 1
+FP_AXES = {"pitch": 1, "roll": 2, "yaw": 4}
+FP_NO_END_JUMP = 1
+FP_CONVENTIONS = {"simulate": 0, "exact": 1}
+FP_MESSAGE_SIZE = 512
+
+
+class Orbit(ctypes.Structure):
+    """fp_orbit: the constants of a :class:`~flexfmu.orbit.KeplerOrbit`."""
+    _fields_ = [(name, ctypes.c_double) for name in
+                ("M0", "n", "e", "p", "h", "mu", "beta", "omb", "circular", "circ_theta_dot", "circ_n2")]
+
+    @classmethod
+    def of(cls, orbit) -> "Orbit":
+        """The constants ``orbit`` (a KeplerOrbit) caches for ``state_scalar``, copied as they are
+        (not recomputed: the C evaluation then equals the Python one to round-off)."""
+        circ = orbit._circ
+        beta, omb = orbit._beta
+        return cls(orbit._M0, orbit._n, orbit.e, orbit._p, orbit._h, orbit.mu, beta, omb,
+                   1.0 if circ is not None else 0.0, circ[0] if circ else 0.0, circ[2] if circ else 0.0)
+
+
+class Advance(ctypes.Structure):
+    """fp_advance: the arguments and results of one fp_advance_call."""
+    _fields_ = [("t", ctypes.c_double), ("t_end", ctypes.c_double), ("x", ctypes.c_void_p),
+                ("torque", ctypes.c_void_p), ("Q", ctypes.c_void_p), ("wheel", ctypes.c_void_p),
+                ("theta_dot", ctypes.c_double), ("n2", ctypes.c_double),
+                ("orbit", ctypes.c_int32), ("flags", ctypes.c_int32),
+                ("sample_t", ctypes.c_void_p), ("n_samples", ctypes.c_int64),
+                ("sample_y", ctypes.c_void_p), ("sample_x", ctypes.c_void_p),
+                ("status", ctypes.c_int32), ("integrator_status", ctypes.c_int32),
+                ("t_out", ctypes.c_double), ("samples_done", ctypes.c_int64),
+                ("nfev", ctypes.c_int64), ("steps", ctypes.c_int64), ("rejected", ctypes.c_int64),
+                ("output_evals", ctypes.c_int64), ("rhs_failures", ctypes.c_int64), ("jumps", ctypes.c_int64),
+                ("h_next", ctypes.c_double), ("message", ctypes.c_char * FP_MESSAGE_SIZE)]
+
+
 _STATE: dict = {}
 
 
@@ -72,6 +114,40 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.fc_outputs_call.restype = ctypes.c_int
     lib.fc_rhs_repeat.argtypes = [P, I64]
     lib.fc_rhs_repeat.restype = ctypes.c_int
+    lib.fc_momentum.argtypes = [P, ctypes.c_double, P, P, P, P, P]
+    lib.fc_momentum.restype = ctypes.c_int
+    lib.fc_velocity_jump.argtypes = [P, ctypes.c_double, P, P, P, P, P]
+    lib.fc_velocity_jump.restype = ctypes.c_int
+    lib.fc_breakpoints.argtypes = [P, P, P, ctypes.c_int]
+    lib.fc_breakpoints.restype = ctypes.c_int
+    # the integration loop (c/propagate.h)
+    lib.fp_sizeof_advance.restype = ctypes.c_int
+    lib.fp_create.argtypes = [P, ctypes.c_double, P, I64, ctypes.c_char_p, ctypes.c_int]
+    lib.fp_create.restype = P
+    lib.fp_free.argtypes = [P]
+    lib.fp_free.restype = None
+    lib.fp_advance_call.argtypes = [P, P]
+    lib.fp_advance_call.restype = ctypes.c_int
+    lib.fp_set_orbit.argtypes = [P, P]
+    lib.fp_set_orbit.restype = ctypes.c_int
+    lib.fp_orbit_state.argtypes = [P, ctypes.c_double, P]
+    lib.fp_orbit_state.restype = None
+    lib.fp_set_convention.argtypes = [P, ctypes.c_int]
+    lib.fp_set_convention.restype = ctypes.c_int
+    lib.fp_set_tumble.argtypes = [P, ctypes.c_double, ctypes.c_int]
+    lib.fp_set_tumble.restype = ctypes.c_int
+    lib.fp_set_step.argtypes = [P, ctypes.c_double]
+    lib.fp_set_step.restype = ctypes.c_int
+    lib.fp_get_step.argtypes = [P]
+    lib.fp_get_step.restype = ctypes.c_double
+    lib.fp_set_limits.argtypes = [P, ctypes.c_double, ctypes.c_double, ctypes.c_long]
+    lib.fp_set_limits.restype = ctypes.c_int
+    lib.fp_breakpoints.argtypes = [P, P, P, ctypes.c_int]
+    lib.fp_breakpoints.restype = ctypes.c_int
+    lib.fp_jump.argtypes = [P, ctypes.c_double, P, P]
+    lib.fp_jump.restype = ctypes.c_int
+    lib.fp_message.argtypes = [P]
+    lib.fp_message.restype = ctypes.c_char_p
     return lib
 
 
@@ -101,6 +177,9 @@ def _load() -> ctypes.CDLL:
         lib = _open(path, digest)
         if lib is None:
             raise NativeUnavailable(f"{path}: compiled, but it does not load or reports another source hash")
+    if lib.fp_sizeof_advance() != ctypes.sizeof(Advance):
+        raise NativeUnavailable(f"c/propagate.h fp_advance has {lib.fp_sizeof_advance()} bytes, the binding's "
+                                f"Advance {ctypes.sizeof(Advance)}: they disagree")
     got = lib.fc_layout_fields().decode()
     if got != layout_fields():
         raise NativeUnavailable(f"flexcore.h and flexfmu/native/block.py disagree on the block layout:\n"
@@ -247,3 +326,55 @@ class Core:
         self._load("state_outputs", t, x, None, theta_dot, 0.0, None)
         self._check(self._out_fn(self._call_addr, 0, self._y_addr), t, "fc_outputs")
         return self._y[:self.n_outputs].copy()
+
+    # ------------------------------------------------------------------ momenta, jumps, breakpoints
+    def _lengths_arg(self, where: str, lengths) -> np.ndarray:
+        k = self.n_dep
+        arr = np.zeros(max(1, 3 * k))
+        if k:
+            parts = [np.asarray(v, float).reshape(-1) for v in lengths]
+            if len(parts) != 3 or any(v.size != k for v in parts):
+                raise ValueError(f"Core.{where}: lengths must be (l, l_dot, l_ddot) of {k} deploying members each")
+            arr[:k], arr[k:2 * k], arr[2 * k:] = parts
+        return arr
+
+    def momentum(self, t: float, x: np.ndarray, lengths: Optional[tuple] = None) -> tuple[np.ndarray, np.ndarray]:
+        """(pi, M): generalized momenta conjugate to (omega, p_dot) [N m s, ...] and the mass
+        matrix, as :func:`flexfmu.dynamics.invariants.generalized_momentum` (``lengths`` optional
+        (l, l_dot, l_ddot) arrays; the profiles at t [s] otherwise)."""
+        self._load("momentum", t, x, None, 0.0, 0.0, None)
+        nf = 3 + self.n
+        pi, M = np.zeros(nf), np.zeros((nf, nf))
+        lp = self._lengths_arg("momentum", lengths).ctypes.data if lengths is not None and self.n_dep else None
+        self._check(self._lib.fc_momentum(self._m, float(t), self._x.ctypes.data, lp, pi.ctypes.data, M.ctypes.data,
+                                          ctypes.addressof(self._work)), t, "fc_momentum")
+        return pi, M
+
+    def velocity_jump(self, t: float, x: np.ndarray, before: tuple, after: tuple) -> np.ndarray:
+        """The state after the deploying velocities jump from ``before`` to ``after`` ((l, l_dot,
+        l_ddot) arrays each), as :func:`flexfmu.dynamics.invariants.velocity_jump`."""
+        self._load("velocity_jump", t, x, None, 0.0, 0.0, None)
+        b = self._lengths_arg("velocity_jump", before)
+        a = self._lengths_arg("velocity_jump", after)
+        y = np.zeros(self.size)
+        self._check(self._lib.fc_velocity_jump(self._m, float(t), self._x.ctypes.data, b.ctypes.data, a.ctypes.data,
+                                               y.ctypes.data, ctypes.addressof(self._work)), t, "fc_velocity_jump")
+        return y
+
+    def breakpoints(self) -> list[tuple[float, bool]]:
+        """(time [s], jumps) of every deployment breakpoint, ascending (fc_breakpoints)."""
+        cap = max(1, 4 * self.n_dep)
+        ts, js = np.zeros(cap), np.zeros(cap, np.int32)
+        count = self._lib.fc_breakpoints(self._m, ts.ctypes.data, js.ctypes.data, cap)
+        return [(float(ts[i]), bool(js[i])) for i in range(count)]
+
+    def rhs_seconds(self, t: float, x: np.ndarray, inputs, theta_dot: float, n2: float, count: int = 200) -> float:
+        """Wall time [s] of one right-hand side in C (``count`` evaluations in one foreign call,
+        after one that warms the caches): the cost without the Python caller's."""
+        import time
+
+        self._load("rhs_seconds", t, x, inputs, theta_dot, n2, None)
+        self._lib.fc_rhs_repeat(self._call_addr, 1)
+        t0 = time.perf_counter()
+        self._lib.fc_rhs_repeat(self._call_addr, int(count))
+        return (time.perf_counter() - t0) / max(1, int(count))

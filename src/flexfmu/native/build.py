@@ -1,4 +1,5 @@
-"""Compile flexcore (``c/*.c``) into a shared library with the system C compiler.
+"""Compile the C core (``c/*.c``: flexcore, dop853, propagate) into a shared library
+with the system C compiler.
 
 Standard library only: ``setup.py`` loads this file by path at install time,
 before numpy or flexfmu are importable.
@@ -22,9 +23,10 @@ import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SRC_DIR = os.path.join(HERE, "c")
-#: the translation units of the library (the integrator joins here when it lands)
-SOURCES = ("flexcore.c",)
-HEADERS = ("flexcore.h",)
+#: the translation units of the library: equations and outputs, the DOP853 integrator, the
+#: integration loop of one chunk
+SOURCES = ("flexcore.c", "dop853.c", "propagate.c")
+HEADERS = ("flexcore.h", "dop853.h", "propagate.h")
 #: where ``pip install`` puts the prebuilt library, inside the package
 PREBUILT_DIR = os.path.join(HERE, "_lib")
 

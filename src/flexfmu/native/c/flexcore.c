@@ -322,8 +322,11 @@ int fc_model_init(fc_model *m, const int32_t *iv, int64_t n_ints, const double *
 typedef struct {
     double *Sp, *X, *Mpp, *Rp, *Kp, *Mf, *Ml, *rhs, *len;
     double *pl, *pdl, *Psi, *Spl, *Xl, *Mppl, *Rpl, *Yp, *Yd, *Gp;
+    double *Pv, *Pvl;                               /* sum m Psi^T v (n), per group (k): momenta only */
     double *al, *ga, *de, *Yr, *Yv, *Yb, *coef;     /* GRAM groups */
     double *xo;                                     /* x_dot inside fc_outputs */
+    double *zin;                                    /* zero inputs (fc_momentum) */
+    double *jpi, *jM;                               /* fc_velocity_jump: pi before, after; M before */
 } fc_scratch;
 
 static int64_t carve(const fc_model *m, double *buf, fc_scratch *s) {
@@ -353,6 +356,8 @@ static int64_t carve(const fc_model *m, double *buf, fc_scratch *s) {
     TAKE(Yp, 9 * k);
     TAKE(Yd, 9 * k);
     TAKE(Gp, k);
+    TAKE(Pv, n);
+    TAKE(Pvl, k);
     {
         const int64_t nfe = m->nf_max > 0 ? m->nf_max : 1, nb = m->beta_max > 0 ? m->beta_max : 1;
         TAKE(al, nfe);
@@ -364,6 +369,9 @@ static int64_t carve(const fc_model *m, double *buf, fc_scratch *s) {
         TAKE(coef, nb);
     }
     TAKE(xo, 7 + 2 * n + m->n_wheels);
+    TAKE(zin, 3 + n + m->n_wheels);
+    TAKE(jpi, 2 * nf);
+    TAKE(jM, nf * nf);
 #undef TAKE
     return o;
 }
@@ -457,6 +465,7 @@ typedef struct {
 /* A group's local accumulators: Spl, Xl [3][k], Mppl [k][k] (upper triangle), Rpl [k]. */
 typedef struct {
     double *FC_RESTRICT Spl, *FC_RESTRICT Xl, *FC_RESTRICT Mppl, *FC_RESTRICT Rpl;
+    double *FC_RESTRICT Pvl;    /* sum m Psi^T v, accumulated only with extra */
 } fc_local;
 
 /* Add one point (mass mj, rho, v, b, Psi [3][k]) to the sums; WG = W - G with W the
@@ -492,6 +501,7 @@ FC_INLINE void accumulate(fc_sums *FC_RESTRICT s, const fc_local *L, double mj, 
             s->Uv[a] += rxv[a];
         }
         s->vv += mj * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        for (int c = 0; c < k; c++) L->Pvl[c] += mj * (Psi[c] * v[0] + Psi[k + c] * v[1] + Psi[2 * k + c] * v[2]);
     }
     for (int c = 0; c < k; c++) {
         const double p0 = mj * Psi[c], p1 = mj * Psi[k + c], p2 = mj * Psi[2 * k + c];
@@ -524,9 +534,10 @@ static void zero(double *a, int64_t count) {
 }
 
 /* add a group's local sums into the n-sized ones; Mppl holds its upper triangle when sym */
-static void scatter(const int32_t *loc, int k, int n, const fc_scratch *s, int sym) {
+static void scatter(const int32_t *loc, int k, int n, const fc_scratch *s, int sym, int extra) {
     for (int c = 0; c < k; c++) {
         const int gc = loc[c];
+        if (extra) s->Pv[gc] += s->Pvl[c];
         for (int a = 0; a < 3; a++) {
             s->Sp[a * n + gc] += s->Spl[a * k + c];
             s->X[a * n + gc] += s->Xl[a * k + c];
@@ -551,6 +562,7 @@ static void clear_local(const fc_scratch *s, int k) {
     zero(s->Xl, 3 * k);
     zero(s->Mppl, k * k);
     zero(s->Rpl, k);
+    zero(s->Pvl, k);
 }
 
 static void gather(const int32_t *loc, int k, const double *p, const double *pd, const fc_scratch *s) {
@@ -578,7 +590,7 @@ FC_INLINE void points_kernel(const fc_model *m, const fc_group *g, int k, const 
     const double *FC_RESTRICT A = m->dv + g->off_A, *FC_RESTRICT H = m->dv + g->off_H;
     const double *FC_RESTRICT pl = s->pl, *FC_RESTRICT pdl = s->pdl;
     double *FC_RESTRICT Psi = s->Psi;
-    const fc_local L = {s->Spl, s->Xl, s->Mppl, s->Rpl};
+    const fc_local L = {s->Spl, s->Xl, s->Mppl, s->Rpl, s->Pvl};
     fc_sums acc;
     memset(&acc, 0, sizeof acc);
     for (int j = 0; j < N; j++) {
@@ -675,6 +687,7 @@ static void group_linear(const fc_model *m, const fc_group *g, const double *w, 
             double r = 0.0;
             for (int d = 0; d < k; d++) r += MApp[c * k + d] * pdl[d];
             vv += pdl[c] * r;
+            s->Pvl[c] = r;          /* sum m A^T (A p') */
         }
         sm->vv += vv;
     }
@@ -935,6 +948,7 @@ static void group_gram(const fc_model *m, const fc_group *g, const double *e1, d
         double wV[3];
         cross(w, V, wV);
         s->Rpl[c] += bp + 2.0 * wV[a] + WG[3 * a] * T[0] + WG[3 * a + 1] * T[1] + WG[3 * a + 2] * T[2];
+        s->Pvl[c] += V[a];          /* sum m Psi_e v_a: the momenta's sum m Psi^T v */
     }
     /* M_pp: sum m Psi_e1 Psi_e2 = beta_e1^T Gram beta_e2 over the entries (a, c), (a, d), c <= d,
        one precomputed term (t1, t2, Gram index, target) at a time */
@@ -963,7 +977,7 @@ FC_INLINE void deploy_kernel(const fc_model *m, const fc_group *g, int k, const 
                               *FC_RESTRICT ddGt = has_G ? m->dv + g->off_ddG : 0;
     const double *FC_RESTRICT pl = s->pl, *FC_RESTRICT pdl = s->pdl;
     double *FC_RESTRICT Psi = s->Psi, *FC_RESTRICT Gp = s->Gp;
-    const fc_local L = {s->Spl, s->Xl, s->Mppl, s->Rpl};
+    const fc_local L = {s->Spl, s->Xl, s->Mppl, s->Rpl, s->Pvl};
     const double ie1[3] = {inv * e1[0], inv * e1[1], inv * e1[2]};
     fc_sums acc;
     memset(&acc, 0, sizeof acc);
@@ -1153,6 +1167,7 @@ static int rhs_core(const fc_model *m, double t, const double *x, const fc_input
     zero(s.X, 3 * n);
     zero(s.Mpp, (int64_t)n * n);
     zero(s.Rp, n);
+    if (extra) zero(s.Pv, n);
     for (int gi = 0; gi < m->n_groups; gi++) {
         const fc_group *g = m->groups + gi;
         const int32_t *loc = m->iv + g->off_loc_i;
@@ -1160,24 +1175,24 @@ static int rhs_core(const fc_model *m, double t, const double *x, const fc_input
         clear_local(&s, g->k);
         if (g->kind == FC_GROUP_POINTS) {
             group_points(m, g, w, W, WG, &sm, &s, extra);
-            scatter(loc, g->k, n, &s, 1);
+            scatter(loc, g->k, n, &s, 1, extra);
         } else if (g->kind == FC_GROUP_GRAM) {
             gram_coef_static(m->iv + g->off_feat_i + 5, g->nf, s.pl, s.pdl, s.al, s.ga, s.de);
             group_gram(m, g, 0, 1.0, 1.0, w, WG, &sm, &s);
-            scatter(loc, g->k, n, &s, 1);
+            scatter(loc, g->k, n, &s, 1, extra);
         } else if (g->kind == FC_GROUP_DGRAM) {
             const int d = g->member;
             const double l = lens[d];
             gram_coef_deploy(m->iv + g->off_feat_i + 5, g->nf, s.pl, s.pdl, l, lens[nd + d], lens[2 * nd + d], s.al,
                              s.ga, s.de);
             group_gram(m, g, dv + m->deps[d].off_par + FC_DEP_E1, l, 1.0 / l, w, WG, &sm, &s);
-            scatter(loc, g->k, n, &s, 1);
+            scatter(loc, g->k, n, &s, 1, extra);
         } else if (g->kind == FC_GROUP_LINEAR) {
             group_linear(m, g, w, WG, &sm, &s, extra);
-            scatter(loc, g->k, n, &s, 0);
+            scatter(loc, g->k, n, &s, 0, extra);
         } else {
             group_deploy(m, g, lens, w, W, WG, &sm, &s, extra);
-            scatter(loc, g->k, n, &s, 1);
+            scatter(loc, g->k, n, &s, 1, extra);
         }
     }
     /* points rigid in B: sum m rho x (w x (w x rho)) = (P w) x w */
@@ -1578,4 +1593,119 @@ int fc_outputs(const fc_model *m, double t, const double *x, const fc_inputs *u,
 
 int fc_outputs_call(const fc_call *c, int dynamics, double *y) {
     return fc_outputs(c->m, c->t, c->x, c->u, c->theta_dot, c->n2, dynamics, y, c->w);
+}
+
+/* ------------------------------------------------------------------ momenta and velocity jumps */
+/* pi = [H (about the CM, without wheels) | pi_p] and the mass matrix with J (dynamics/invariants.py
+ * generalized_momentum), from one evaluation with the output sums:
+ *   H = Uv + tr(P) w - P w - r_c x sV + I_c w,   sV = sum m V = Sv + w x S,
+ *   pi_p[c] = sum m Psi_c . V - S_p[:, c] . sV / M = Pv[c] + w . X[:, c] - S_p[:, c] . sV / M. */
+static int momentum_core(const fc_model *m, double t, const double *x, const double *lengths, double *pi,
+                         double *Mout, const fc_scratch *s) {
+    const int n = m->n, nw = m->n_wheels, nf = 3 + n;
+    const double *w = x + 4;
+    fc_rhs_out ro;
+    zero(s->zin, 3 + n + nw);
+    const fc_inputs u = {s->zin, s->zin + 3, s->zin + 3 + n, lengths};
+    const int status = rhs_core(m, t, x, &u, 0.0, 0.0, s->xo, s, 1, &ro);
+    const fc_sums *sm = &ro.sm;
+    const double *Ic = m->dv + m->h->off_Ic;
+    const double trP = sm->P[0] + sm->P[4] + sm->P[8];
+    double wS[3], sV[3], rcV[3];
+    cross(w, sm->S, wS);
+    for (int a = 0; a < 3; a++) sV[a] = sm->Sv[a] + wS[a];
+    cross(ro.rc, sV, rcV);
+    for (int a = 0; a < 3; a++) {
+        const double Pw = sm->P[3 * a] * w[0] + sm->P[3 * a + 1] * w[1] + sm->P[3 * a + 2] * w[2];
+        const double Icw = Ic[3 * a] * w[0] + Ic[3 * a + 1] * w[1] + Ic[3 * a + 2] * w[2];
+        pi[a] = sm->Uv[a] + trP * w[a] - Pw - rcV[a] + Icw;
+    }
+    for (int c = 0; c < n; c++) {
+        const double sp0 = s->Sp[c], sp1 = s->Sp[n + c], sp2 = s->Sp[2 * n + c];
+        pi[3 + c] = s->Pv[c] + w[0] * s->X[c] + w[1] * s->X[n + c] + w[2] * s->X[2 * n + c] -
+                    (sp0 * sV[0] + sp1 * sV[1] + sp2 * sV[2]) / m->M;
+    }
+    if (Mout) {
+        memcpy(Mout, s->Mf, sizeof(double) * (size_t)(nf * nf));
+        for (int a = 0; a < 3; a++)         /* J, not the torque-mode wheels' J - J_w a a^T */
+            for (int b = 0; b < 3; b++) Mout[a * nf + b] = ro.J[3 * a + b];
+    }
+    return status == FC_ERR_SINGULAR ? FC_OK : status;    /* the solve is not needed here */
+}
+
+int fc_momentum(const fc_model *m, double t, const double *x, const double *lengths, double *pi, double *M,
+                fc_work *work) {
+    fc_scratch s;
+    if (!work || !work->buf || work->size < fc_work_doubles(m)) return FC_ERR_WORK;
+    carve(m, work->buf, &s);
+    return momentum_core(m, t, x, lengths, pi, M, &s);
+}
+
+int fc_velocity_jump(const fc_model *m, double t, const double *x, const double *before, const double *after,
+                     double *y, fc_work *work) {
+    const int n = m->n, nf = 3 + n, size = 7 + 2 * n + m->n_wheels;
+    fc_scratch s;
+    int rc;
+    if (!work || !work->buf || work->size < fc_work_doubles(m)) return FC_ERR_WORK;
+    carve(m, work->buf, &s);
+    double *pb = s.jpi, *pa = s.jpi + nf;
+    if ((rc = momentum_core(m, t, x, before, pb, s.jM, &s)) != FC_OK) return rc;
+    if ((rc = momentum_core(m, t, x, after, pa, 0, &s)) != FC_OK) return rc;
+    for (int i = 0; i < nf; i++) pb[i] -= pa[i];          /* M (u+ - u-) = pi(l_dot-) - pi(l_dot+) */
+    memcpy(s.Ml, s.jM, sizeof(double) * (size_t)(nf * nf));
+    if (cholesky(s.Ml, nf)) {
+        cholesky_solve(s.Ml, nf, pb);
+    } else {
+        memcpy(s.Ml, s.jM, sizeof(double) * (size_t)(nf * nf));
+        if (!lu_solve(s.Ml, nf, pb)) return FC_ERR_SINGULAR;
+    }
+    if (y != x) memcpy(y, x, sizeof(double) * (size_t)size);
+    for (int a = 0; a < 3; a++) y[4 + a] += pb[a];
+    for (int c = 0; c < n; c++) y[7 + n + c] += pb[3 + c];
+    return FC_OK;
+}
+
+/* ------------------------------------------------------------------ deployment breakpoints */
+int fc_breakpoints(const fc_model *m, double *times, int32_t *jumps, int cap) {
+    int count = 0;
+    for (int d = 0; d < m->n_dep; d++) {
+        const fc_dep *dp = m->deps + d;
+        const double *par = m->dv + dp->off_par;
+        if (!dp->has_profile) continue;
+        const double t0 = par[FC_DEP_START], T = par[FC_DEP_DURATION];
+        double b[4];
+        int nb;
+        if (!dp->has_accel) {
+            b[0] = t0; b[1] = t0 + T; nb = 2;
+        } else {
+            const double a = par[FC_DEP_ACCEL];
+            const double ta = cruise_velocity(par[FC_DEP_TO] - par[FC_DEP_FROM], T, 1, a) / a;
+            b[0] = t0; b[1] = t0 + ta; b[2] = t0 + T - ta; b[3] = t0 + T; nb = 4;
+        }
+        for (int i = 0; i < nb; i++) {
+            int j = 0;
+            while (j < count && times[j] != b[i]) j++;
+            if (j == count) {
+                if (count == cap) return -1;
+                times[count] = b[i];
+                jumps[count] = 0;
+                count++;
+            }
+            if (!dp->has_accel) jumps[j] = 1;      /* constant velocity: l_dot jumps at start and end */
+        }
+    }
+    /* ascending (insertion sort: a handful of entries) */
+    for (int i = 1; i < count; i++) {
+        const double tv = times[i];
+        const int32_t jv = jumps[i];
+        int j = i - 1;
+        while (j >= 0 && times[j] > tv) {
+            times[j + 1] = times[j];
+            jumps[j + 1] = jumps[j];
+            j--;
+        }
+        times[j + 1] = tv;
+        jumps[j + 1] = jv;
+    }
+    return count;
 }

@@ -263,6 +263,27 @@ FC_API int fc_rhs(const fc_model *m, double t, const double *x, const fc_inputs 
 FC_API int fc_outputs(const fc_model *m, double t, const double *x, const fc_inputs *u, double theta_dot, double n2,
                       int dynamics, double *y, fc_work *w);
 
+/* Generalized momenta at t (dynamics/invariants.py generalized_momentum): pi[3 + n] =
+ * [angular momentum about the CM without the wheels (B) [N m s] | momenta conjugate to p_dot],
+ * and, if M is not NULL, the mass matrix M[(3 + n)^2] (row-major, J without the torque-mode
+ * wheel terms).  lengths: NULL (profiles at t) or 3*n_dep (l, l_dot, l_ddot).
+ * Returns FC_OK or FC_ERR_WORK. */
+FC_API int fc_momentum(const fc_model *m, double t, const double *x, const double *lengths, double *pi, double *M,
+                       fc_work *w);
+
+/* The state just after a jump of the deploying velocities from `before` to `after` (3*n_dep each:
+ * l, l_dot, l_ddot), dynamics/invariants.py velocity_jump: the generalized momenta of omega and
+ * p_dot are continuous, M(before) (u+ - u-) = pi(before) - pi(after); q, p and the wheel speeds are
+ * unchanged.  y may be x.  Returns FC_OK, FC_ERR_SINGULAR or FC_ERR_WORK. */
+FC_API int fc_velocity_jump(const fc_model *m, double t, const double *x, const double *before, const double *after,
+                            double *y, fc_work *w);
+
+/* Times [s] where a deployment profile's velocity or acceleration is discontinuous
+ * (dynamics/deployment.py breakpoints, merged over the members, ascending, any sign), and per time
+ * jumps = 1 where a constant-velocity profile starts or stops (l_dot jumps).  Returns the count,
+ * or -1 if there are more than cap (4 n_dep always suffice). */
+FC_API int fc_breakpoints(const fc_model *m, double *times, int32_t *jumps, int cap);
+
 /* Arguments of fc_rhs in one record, so that a foreign-function caller passes one pointer. */
 typedef struct fc_call {
     const fc_model *m;
