@@ -18,7 +18,15 @@ def cmd_build(args) -> int:
     from .build import build_fmus
     from .fmufile import read_description
 
-    paths = build_fmus(args.spacecraft or None, Path(args.out), orbit=not args.no_orbit)
+    if args.native:
+        from ..config import builtin_names
+        from .native_build import build_native_fmu
+
+        out = Path(args.out if args.out is not None else "fmus/native")
+        names = args.spacecraft or [n for n in builtin_names() if n != "pmc-system"]
+        paths = [build_native_fmu(n, out) for n in names]
+    else:
+        paths = build_fmus(args.spacecraft or None, Path(args.out or "fmus"), orbit=not args.no_orbit)
     n_bad = 0
     for p in paths:
         problems = validation_problems(p)
@@ -140,8 +148,12 @@ def register(sub) -> None:
     """Add the FMU subcommands to the ``flexfmu`` argument parser's subparsers."""
     bp = sub.add_parser("build", help="build the FMI 2.0 co-simulation FMUs (spacecraft + orbit)")
     bp.add_argument("spacecraft", nargs="*", help="built-in names or TOML paths (default: every built-in)")
-    bp.add_argument("--out", default="fmus", metavar="DIR")
+    bp.add_argument("--out", default=None, metavar="DIR", help="default fmus/ (fmus/native/ with --native)")
     bp.add_argument("--no-orbit", action="store_true", help="do not build orbit.fmu")
+    bp.add_argument("--native", action="store_true",
+                    help="native spacecraft FMUs from the compiled C core instead: FMI 2.0 Model Exchange + "
+                         "Co-Simulation, no Python at run time (first increment: spacecraft only, not yet used "
+                         "by `flexfmu run`)")
     bp.set_defaults(func=cmd_build)
 
     ip = sub.add_parser("inspect", help="model description and variables of an FMU")

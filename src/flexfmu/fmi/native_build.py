@@ -1,0 +1,803 @@
+"""Build native spacecraft FMUs: FMI 2.0 Model Exchange and Co-Simulation in one FMU, compiled
+from the C core (``src/flexfmu/native/c``) and its FMI wrapper (``native/c/fmi2``); no Python at
+run time.
+
+    from flexfmu.fmi.native_build import build_native_fmu
+    path = build_native_fmu("sfu", "fmus")          # -> fmus/sfu.fmu
+
+The interface is the pythonfmu spacecraft FMU's (``spacecraft_slave.py``): the builder
+instantiates that slave and takes its variable table (names, value references, causality,
+variability, units, descriptions, start values) and its initial dependencies, so that both
+kinds of FMU have the same variables, parameters and ``<ModelStructure>`` outputs.  Model
+exchange adds one local variable per continuous state (``state.q0``, ``state.omega_x``,
+``state.<coordinate>``, ``state.<coordinate>_rate``, ``state.<wheel>.speed``) and its
+derivative (``der(state.q0)``, ...), appended after the slave's value references, and one
+event indicator (the tumble limit).
+
+Parameters without Python: the wrapper applies at ``fmi2ExitInitializationMode``
+
+* the initial libration angles and rates (computed in C as ``simulate.initial_state``);
+* the tip initial values: ``p0`` is linear in each tip (the member's first eigenmode scaled to
+  the tip, ``structure._initial_shape``), so the builder stores one shape per tip (from two
+  variant builds, checked linear with a third);
+* the deployment schedule (start, duration, from, to, acceleration, enabled): runtime data of
+  the block's deploying-member rows, breakpoints and velocity jumps recomputed in C;
+* the modal damping ratios: the damping matrices are linear in each ratio, so the builder
+  stores per ratio the block entries it changes per unit (checked linear likewise);
+* ``rtol`` and ``tumble_limit`` (tunable).
+
+Structural parameters are fixed at build time: ``stiffening`` (it changes the point tables)
+accepts only the value built with (rebuild with ``overrides={"options.stiffening": False}``),
+and ``linear = true`` (the linear equations are computed in Python) is refused with a message
+that names the pythonfmu FMU.
+
+The model data is compiled in (``sources/ffm_data.c``, hex-float literals: exact), not read
+from ``resources/``: the binary cannot disagree with its data, nothing is opened at
+``fmi2Instantiate`` whatever ``fmuResourceLocation`` a host passes, and ``sources/`` rebuilds
+the identical FMU elsewhere (``fmpy.build.build_platform_binary``).  The GUID is hashed from
+the sources, the data and the model description.  ``binaries/linux64/<id>.so`` is compiled
+with the system C compiler (``-Wall -Wextra -Werror``, ``-fvisibility=hidden`` and a version
+script: only the ``fmi2*`` functions are exported; libc and libm only).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import platform
+import re
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Optional, Union
+from xml.dom.minidom import parseString
+from xml.etree.ElementTree import Element, SubElement, tostring
+
+import numpy as np
+
+from ..native import build as core_build
+from .build import UNITS, _build_lock, _ident, _write_atomically
+from .build import _units_xml as _unit_definitions
+
+HERE = Path(__file__).resolve().parent
+PACKAGE_DIR = HERE.parent
+CORE_DIR = PACKAGE_DIR / "native" / "c"
+WRAPPER_DIR = CORE_DIR / "fmi2"
+CORE_SOURCES = ("flexcore.c", "dop853.c", "propagate.c")
+CORE_HEADERS = ("flexcore.h", "dop853.h", "propagate.h")
+WRAPPER_SOURCES = ("ffm_instance.c", "fmi2_api.c")
+WRAPPER_HEADERS = ("ffm.h", "ffm_instance.h", "fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+DATA_SOURCE = "ffm_data.c"
+GUID_PLACEHOLDER = "@FLEXFMU-NATIVE-GUID@"
+FINGERPRINT_PLACEHOLDER = "0x0123456789abcdefULL /* @FINGERPRINT@ */"
+BUILD_INFO = "flexfmu_build.json"
+NATIVE_KIND = "spacecraft-native"
+# the parts of flexfmu a native FMU's tables are computed from (its rebuild fingerprint)
+FINGERPRINTED = ("config", "data", "dynamics", "fem", "native", "fmi/spacecraft_slave.py", "fmi/slavebase.py",
+                 "fmi/native_build.py", "fmi/build.py", "simulate.py", "orbit.py")
+# units the states and derivatives add to the slave's
+EXTRA_UNITS = {"1/s": ({"s": -1}, 1.0, [])}
+DERIVATIVE_UNIT = {None: "1/s", "1": "1/s", "rad": "rad/s", "rad/s": "rad/s2", "m": "m/s", "m/s": "m/s2"}
+LOG_CATEGORIES = (
+    ("logEvents", "time events (deployment breakpoints, velocity jumps) and state events (tumble limit)"),
+    ("logStatusWarning", "messages with fmi2Warning status"),
+    ("logStatusDiscard", "messages with fmi2Discard status (always forwarded)"),
+    ("logStatusError", "messages with fmi2Error status (always forwarded)"),
+    ("logStatusFatal", "messages with fmi2Fatal status (always forwarded)"),
+    ("logAll", "all messages"),
+)
+TIP_PROBE = 1e-4           # [m] tip of the variant builds that measure the tip shapes (linear: any small value)
+ZETA_PROBE = 0.5           # damping ratio of the variant builds that measure the damping patches
+INITIAL_ROLES = ("pitch0", "roll0", "yaw0", "pitch_rate0", "roll_rate0", "yaw_rate0")
+DEPLOY_ROLES = ("deploy_start", "deploy_duration", "deploy_from", "deploy_to", "deploy_acceleration",
+                "deploy_enabled")
+
+
+class NativeBuildError(RuntimeError):
+    """The native FMU cannot be built (no compiler, the compiler failed, a table without a
+    native equivalent); the message says what and where."""
+
+
+# ------------------------------------------------------------------------------ the source
+def _source_text(spacecraft: Union[str, Path], overrides: Optional[Mapping[str, Any]], name: Optional[str]):
+    """(TOML text, file label, Spacecraft) of a built-in name or TOML path, with ``overrides``
+    applied (a variant renamed ``name``, default the spacecraft's own name)."""
+    from ..config import builtin_names, builtin_path, load_spacecraft, loads_spacecraft
+    from ..config.loader import variant_toml
+
+    src = str(spacecraft)
+    sc = load_spacecraft(src, overrides=overrides)      # ConfigError (unknown name, missing file, invalid) first
+    path = builtin_path(src) if src in builtin_names() else Path(src)
+    if overrides or name:
+        text = variant_toml(src, dict(overrides or {}), name or sc.name)
+    else:
+        text = Path(path).read_text(encoding="utf-8")
+    sc = loads_spacecraft(text, file=str(path))
+    if sc.name == "spacecraft" and src not in builtin_names() and not re.search(r"^name\s*=", text, re.M):
+        text = f'name = "{Path(path).stem}"\n' + text         # the pythonfmu builder's rule
+        sc = loads_spacecraft(text, file=str(path))
+    return text, str(path), sc
+
+
+def _slave(text: str, work: Path):
+    """The pythonfmu slave of ``text``, initialized: the authority on the variables."""
+    from . import spacecraft_slave
+
+    res = work / "slave" / "resources"          # its parent holds no modelDescription.xml
+    res.mkdir(parents=True)
+    (res / "spacecraft.toml").write_text(text, encoding="utf-8")
+    slave = spacecraft_slave.SpacecraftSlave(instance_name="flexfmu-native-build", resources=str(res))
+    slave.setup_experiment(0.0)
+    slave.exit_initialization_mode()
+    if slave._init_error:
+        raise NativeBuildError(f"the spacecraft slave does not initialize: {slave._init_error}")
+    return slave
+
+
+# ------------------------------------------------------------------------------ the tables
+@dataclass(frozen=True)
+class _Tables:
+    """Everything ffm_data.c and modelDescription.xml are written from."""
+
+    model: Any                      # SystemModel
+    variables: list                 # the slave's variable dicts (by value reference) + states + derivatives
+    n_slave: int                    # value references below this are the slave's
+    inputs: list                    # (name, role, index, start, nominal)
+    params: list                    # (name, type, tunable, role, index, start)
+    outputs: list                   # (name, dynamic)
+    var_kind: list                  # per value reference (kind, index)
+    state_names: list
+    atol: np.ndarray
+    nominal: np.ndarray
+    tips: list                      # (has_shape, deploy, bound_length, bound_what)
+    tip_shape: np.ndarray           # (n_tips, n)
+    damp_first: list
+    damp_patch: list                # (offset, unit)
+    deploys: list                   # (name, L, rigid_below, flexible)
+    block: Any                      # flexfmu.native.Block
+
+
+def _input_roles(model, slave_vars) -> list:
+    """(name, role, index, start, nominal) of the slave's inputs, in value-reference order."""
+    coord = {f"{c.name}.Q": i for i, c in enumerate(model.layout.coordinates)}
+    wheel = {f"{w}.torque": i for i, w in enumerate(model.layout.wheel_names)}
+    out = []
+    for v in slave_vars:
+        if v["causality"] != "input":
+            continue
+        n, start = v["name"], float(v["start"])
+        m = re.fullmatch(r"torque_(dist|ctrl)_([xyz])", n)
+        if m:
+            role = "FFM_IN_TORQUE_DIST" if m.group(1) == "dist" else "FFM_IN_TORQUE_CTRL"
+            out.append((n, role, "xyz".index(m.group(2)), start, 1.0))
+        elif n == "theta_dot":
+            out.append((n, "FFM_IN_THETA_DOT", 0, start, abs(start) or 1e-3))
+        elif n == "mu_over_R3":
+            out.append((n, "FFM_IN_N2", 0, start, abs(start) or 1e-6))
+        elif n in coord:
+            out.append((n, "FFM_IN_Q", coord[n], start, 1.0))
+        elif n in wheel:
+            out.append((n, "FFM_IN_WHEEL", wheel[n], start, 1.0))
+        else:
+            raise NativeBuildError(f"input {n!r} of the spacecraft slave has no native equivalent")
+    return out
+
+
+def _param_roles(model, slave_vars, damp_names) -> list:
+    """(name, type, tunable, role, index, start) of the slave's parameters, in value-reference order."""
+    tips = {f"{t}0": j for j, t in enumerate(model.tips)}
+    deploy = {f"{dm.name}.{r}": (d, r) for d, dm in enumerate(model.deploying) for r in DEPLOY_ROLES}
+    damp = {f"{name}.damping_ratio": g for g, name in enumerate(damp_names)}
+    fixed = {"linear": "FFM_PAR_LINEAR", "stiffening": "FFM_PAR_STIFFENING", "rtol": "FFM_PAR_RTOL",
+             "tumble_limit": "FFM_PAR_TUMBLE"}
+    out = []
+    for v in slave_vars:
+        if v["causality"] != "parameter":
+            continue
+        n = v["name"]
+        typ = "FFM_BOOLEAN" if v["type"] == "Boolean" else "FFM_REAL"
+        tunable = int(v["variability"] == "tunable")
+        start = float(v["start"])
+        if n in INITIAL_ROLES:
+            role, index = "FFM_PAR_INITIAL", INITIAL_ROLES.index(n)
+        elif n in tips:
+            role, index = "FFM_PAR_TIP", tips[n]
+        elif n in deploy:
+            index, r = deploy[n]
+            role = "FFM_PAR_" + {"deploy_start": "DEPLOY_START", "deploy_duration": "DEPLOY_DURATION",
+                                 "deploy_from": "DEPLOY_FROM", "deploy_to": "DEPLOY_TO",
+                                 "deploy_acceleration": "DEPLOY_ACCEL", "deploy_enabled": "DEPLOY_ENABLED"}[r]
+        elif n in damp:
+            role, index = "FFM_PAR_DAMPING", damp[n]
+        elif n in fixed:
+            role, index = fixed[n], 0
+        else:
+            raise NativeBuildError(f"parameter {n!r} of the spacecraft slave has no native equivalent")
+        out.append((n, typ, tunable, role, index, start))
+    return out
+
+
+def _state_variables(model, first_vr: int) -> tuple[list, list]:
+    """(state variable dicts, derivative variable dicts) of model exchange, value references from first_vr."""
+    from ..dynamics.outputs import output_specs
+
+    spec = {s.name: s for s in output_specs(model)}
+    lay = model.layout
+    rows = [(f"q{i}", spec[f"q{i}"]) for i in range(4)] + [(f"omega_{a}", spec[f"omega_{a}"]) for a in "xyz"]
+    rows += [(c.name, spec[c.name]) for c in lay.coordinates] + [(f"{c.name}_rate", spec[f"{c.name}_rate"])
+                                                                 for c in lay.coordinates]
+    rows += [(f"{w}.speed", spec[f"{w}.speed"]) for w in lay.wheel_names]
+    if len(rows) != lay.size:
+        raise NativeBuildError(f"{len(rows)} state names for a state of {lay.size}")
+    velocity = set(range(4, 7)) | set(range(7 + lay.n, 7 + 2 * lay.n))        # what a velocity jump changes
+    states, derivs = [], []
+    for i, (name, s) in enumerate(rows):
+        unit = None if s.unit == "1" else s.unit
+        states.append(dict(name=f"state.{name}", valueReference=first_vr + i, type="Real", causality="local",
+                           variability="continuous", initial="calculated", start=None, unit=unit,
+                           reinit=i in velocity,
+                           description=f"continuous state (model exchange): {s.description}"))
+    for i, (name, s) in enumerate(rows):
+        unit = None if s.unit == "1" else s.unit
+        derivs.append(dict(name=f"der(state.{name})", valueReference=first_vr + lay.size + i, type="Real",
+                           causality="local", variability="continuous", initial="calculated", start=None,
+                           unit=DERIVATIVE_UNIT[unit], derivative_of=f"state.{name}",
+                           description=f"time derivative of state.{name}"))
+    return states, derivs
+
+
+def _nominals(model, theta_dot: float) -> np.ndarray:
+    """Typical magnitudes of the state (fmi2GetNominalsOfContinuousStates: CVode's absolute
+    tolerance is rtol times these): quaternion 1, rates the orbital rate, elastic coordinates
+    1 cm (or 0.01 rad) and their rates 1 mm/s, wheel speeds 1 rad/s or their initial value."""
+    lay = model.layout
+    nom = np.ones(lay.size)
+    nom[lay.omega] = abs(theta_dot) or 1e-3
+    nom[lay.p] = 1e-2
+    nom[lay.p_dot] = 1e-3
+    speeds = [abs(w.speed) for w in model.spacecraft.wheels]
+    nom[lay.wheels] = [max(1.0, s) for s in speeds]
+    return nom
+
+
+def _tip_override_keys(slave) -> dict:
+    """tip parameter name -> its configuration override key, from the slave's parameter table
+    (``_par_meta``: name -> (override key, ...); the slave alone decides a tip's direction)."""
+    return {n: meta[0] for n, meta in slave._par_meta.items() if n.endswith("0") and meta[0] and ".tip" in meta[0]}
+
+
+def _member_config(sc, member: str):
+    from ..config import CENTRAL
+
+    return sc.central.beam if member == CENTRAL else sc.member(member)
+
+
+def _tip_tables(text, file, sc, model, slave):
+    """Per tip parameter: (has_shape, deploy index, bound length, bound words) and its shape
+    d p0 / d tip (n,), from variant builds with every tip at 0, TIP_PROBE and 2 TIP_PROBE."""
+    from ..config import CENTRAL, loads_spacecraft
+    from ..dynamics.structure import build
+
+    keys = _tip_override_keys(slave)
+    names = [f"{t}0" for t in model.tips]
+    dep_index = {dm.name: d for d, dm in enumerate(model.deploying)}
+    info, shaped = [], []
+    for nm in names:
+        key = keys.get(nm)
+        if key is None:
+            raise NativeBuildError(f"tip parameter {nm!r}: the slave gives no override key")
+        member = key.split(".")[0]
+        cfg = _member_config(sc, member)
+        has = not cfg.initial_modes
+        if member == CENTRAL:
+            bound = (cfg.length / 2, "half-length", -1)
+        elif cfg.deploy is not None:
+            bound = (cfg.deploy.from_length, "initial length deploy.from", dep_index[member])
+        else:
+            bound = (cfg.length, "length", -1)
+        info.append((int(has), bound[2], float(bound[0]), bound[1]))
+        if has:
+            shaped.append(key)
+    n = model.layout.n
+    shape = np.zeros((len(names), n))
+    if shaped:
+        p = {}
+        for k in (0.0, 1.0, 2.0):
+            ov = {key: k * TIP_PROBE for key in shaped}
+            p[k] = build(loads_spacecraft(text, file=file, overrides=ov)).p0
+        diff = (p[1.0] - p[0.0]) / TIP_PROBE
+        if not np.allclose(p[2.0] - p[0.0], 2.0 * (p[1.0] - p[0.0]), rtol=1e-12, atol=1e-300):
+            raise NativeBuildError("the initial elastic state is not linear in the tip values: the native FMU "
+                                   "cannot apply them")
+        for j, t in enumerate(model.tips):
+            if info[j][0]:
+                shape[j] = diff * (np.asarray(model.tips[t]) != 0.0)
+    return info, shape
+
+
+def _damped_members(slave_vars) -> list:
+    """Member names of the damping-ratio parameters (``<member>.damping_ratio``, the
+    configuration's override key too), in value-reference order."""
+    return [v["name"][:-len(".damping_ratio")] for v in slave_vars
+            if v["causality"] == "parameter" and v["name"].endswith(".damping_ratio")]
+
+
+def _damping_patches(text, file, model, block, damp_names):
+    """Per damping ratio: the block entries it changes, per unit ratio (damp_first, patches),
+    from variant builds with every ratio at 0, ZETA_PROBE and ZETA_PROBE / 2."""
+    from ..config import loads_spacecraft
+    from ..dynamics.structure import build
+    from ..native import pack
+
+    if not damp_names:
+        return [0], []
+    dv = {}
+    for z in (0.0, ZETA_PROBE, ZETA_PROBE / 2):
+        b = pack(build(loads_spacecraft(text, file=file, overrides={f"{m}.damping_ratio": z for m in damp_names})))
+        if not np.array_equal(b.iv, block.iv):
+            raise NativeBuildError("the damping ratios change the layout of the data block: the native FMU cannot "
+                                   "apply them")
+        dv[z] = b.dv
+    unit = (dv[ZETA_PROBE] - dv[0.0]) / ZETA_PROBE
+    half = dv[0.0] + unit * (ZETA_PROBE / 2)
+    scale = np.abs(dv[ZETA_PROBE]).max(initial=0.0) + 1e-300
+    if np.abs(half - dv[ZETA_PROBE / 2]).max(initial=0.0) > 1e-10 * scale:
+        raise NativeBuildError("the damping matrices are not linear in the damping ratios: the native FMU cannot "
+                               "apply them")
+    # which member each changed entry belongs to: the off_D table by its row's coordinate, a
+    # deploying member's D_hat table by that member
+    h = block.header()
+    n = h["n"]
+    owner = {}
+    member_of = [c.member for c in model.layout.coordinates]
+    for i in range(n * n):
+        owner[h["off_D"] + i] = member_of[i // n]
+    from .. import native
+
+    dep_fields = native.block.DEP_FIELDS
+    for d, dm in enumerate(model.deploying):
+        row = block.iv[h["off_deps_i"] + d * len(dep_fields): h["off_deps_i"] + (d + 1) * len(dep_fields)]
+        k, off_dhat = int(row[dep_fields.index("k")]), int(row[dep_fields.index("off_Dhat")])
+        for i in range(k * k):
+            owner[off_dhat + i] = dm.name
+    changed = np.flatnonzero(unit != 0.0)
+    stray = [int(o) for o in changed if int(o) not in owner]
+    if stray:
+        raise NativeBuildError(f"the damping ratios change block entries outside the damping tables ({stray[:5]})")
+    first, patches = [0], []
+    for name in damp_names:
+        patches += [(int(o), float(unit[o])) for o in changed if owner[int(o)] == name]
+        first.append(len(patches))
+    return first, patches
+
+
+def _derivative_dependencies(model, inputs) -> list:
+    """Per state derivative: the state indices and input indices it depends on, found by
+    perturbing each at two generic states (mid-deployment when members deploy)."""
+    from ..dynamics.eom import Inputs, derivative
+
+    lay = model.layout
+    rng = np.random.default_rng(7)
+    t = 0.0
+    for dm in model.deploying:
+        if dm.profile is not None:
+            t = dm.profile.start + 0.5 * dm.profile.duration
+            break
+    size, n_in = lay.size, len(inputs)
+    deps_x = np.zeros((size, size), bool)
+    deps_u = np.zeros((size, n_in), bool)
+
+    def f(x, u):
+        torque = np.zeros(3)
+        Q, wheel = np.zeros(lay.n), np.zeros(lay.n_wheels)
+        thd = n2 = 0.0
+        for (name, role, index, _, _), val in zip(inputs, u):
+            if role in ("FFM_IN_TORQUE_DIST", "FFM_IN_TORQUE_CTRL"):
+                torque[index] += val
+            elif role == "FFM_IN_THETA_DOT":
+                thd = val
+            elif role == "FFM_IN_N2":
+                n2 = val
+            elif role == "FFM_IN_Q":
+                Q[index] = val
+            else:
+                wheel[index] = val
+        return derivative(model, t, x, Inputs(torque, Q, wheel), thd, n2)[0]
+
+    for _ in range(2):
+        x = 0.05 * rng.standard_normal(size)
+        x[lay.quaternion] = [1.0, 0.02, -0.03, 0.01] + 0.01 * rng.standard_normal(4)
+        x[lay.quaternion] /= np.linalg.norm(x[lay.quaternion])
+        x[lay.omega] *= 0.01
+        u = np.array([start or 0.1 for (_, _, _, start, _) in inputs]) * (1 + 0.1 * rng.standard_normal(n_in))
+        f0 = f(x, u)
+        for j in range(size):
+            xp = x.copy()
+            xp[j] += 1e-4 * max(1.0, abs(x[j]))
+            deps_x[:, j] |= f(xp, u) != f0
+        for j in range(n_in):
+            up = u.copy()
+            up[j] *= 1.01                   # u is nonzero everywhere
+            deps_u[:, j] |= f(x, up) != f0
+    return [(list(np.flatnonzero(deps_x[i])), list(np.flatnonzero(deps_u[i]))) for i in range(size)]
+
+
+def _tables(text, file, sc, slave) -> _Tables:
+    from ..dynamics.outputs import needs_dynamics, output_names
+    from ..dynamics.structure import build
+    from ..native import pack
+    from ..simulate import absolute_tolerances
+
+    model = build(sc)
+    block = pack(model)
+    slave_vars = sorted(slave.variable_table(), key=lambda v: v["valueReference"])
+    vrs = [v["valueReference"] for v in slave_vars]
+    if vrs != list(range(len(vrs))):
+        raise NativeBuildError("the slave's value references are not 0 .. N-1: the native variable table needs them "
+                               "contiguous")
+    inputs = _input_roles(model, slave_vars)
+    damp_names = _damped_members(slave_vars)
+    params = _param_roles(model, slave_vars, damp_names)
+    names = output_names(model)
+    dyn = needs_dynamics(model)
+    out_names = [v["name"] for v in slave_vars if v["causality"] == "output"]
+    if out_names != names:
+        raise NativeBuildError("the slave's outputs are not flexfmu.dynamics.outputs.output_names in order")
+    outputs = [(n, int(d)) for n, d in zip(names, dyn)]
+    states, derivs = _state_variables(model, len(slave_vars))
+    kinds = {"input": ("FFM_VAR_INPUT", [i[0] for i in inputs]), "parameter": ("FFM_VAR_PARAM", [p[0] for p in params]),
+             "output": ("FFM_VAR_OUTPUT", names)}
+    var_kind = []
+    for v in slave_vars:
+        kind, order = kinds[v["causality"]]
+        var_kind.append((kind, order.index(v["name"])))
+    var_kind += [("FFM_VAR_STATE", i) for i in range(len(states))] + [("FFM_VAR_DERIV", i) for i in range(len(derivs))]
+    theta0 = next(i[3] for i in inputs if i[1] == "FFM_IN_THETA_DOT")
+    tips, tip_shape = _tip_tables(text, file, sc, model, slave)
+    damp_first, damp_patch = _damping_patches(text, file, model, block, damp_names)
+    deploys = []
+    for dm in model.deploying:
+        mem = sc.member(dm.name)
+        deploys.append((dm.name, float(mem.length), float(mem.rigid_below), int(mem.flexible)))
+    deps = _derivative_dependencies(model, inputs)
+    for d, (dx, du) in zip(derivs, deps):
+        d["dependencies"] = [states[j]["name"] for j in dx] + [inputs[j][0] for j in du]
+    return _Tables(model=model, variables=slave_vars + states + derivs, n_slave=len(slave_vars), inputs=inputs,
+                   params=params, outputs=outputs, var_kind=var_kind, state_names=[s["name"] for s in states],
+                   atol=absolute_tolerances(model), nominal=_nominals(model, theta0), tips=tips, tip_shape=tip_shape,
+                   damp_first=damp_first, damp_patch=damp_patch, deploys=deploys, block=block)
+
+
+# ------------------------------------------------------------------------------ ffm_data.c
+def _c_double(x: float) -> str:
+    x = float(x)
+    if not math.isfinite(x):
+        raise NativeBuildError(f"a table value is not finite ({x!r}): it cannot go into the FMU")
+    return x.hex()
+
+
+def _c_string(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _c_array(ctype: str, name: str, items: list, fmt, per_line: int = 4) -> str:
+    if not items:
+        return f"static const {ctype} {name}[1] = {{0}};   /* empty */\n"
+    lines = [", ".join(fmt(v) for v in items[i:i + per_line]) for i in range(0, len(items), per_line)]
+    return f"static const {ctype} {name}[{len(items)}] = {{\n    " + ",\n    ".join(lines) + "\n};\n"
+
+
+def _c_data(tb: _Tables, model_identifier: str, model_name: str, stop_time: float) -> str:
+    from ..config.model import MAX_TIP_FRACTION
+
+    lay = tb.model.layout
+    b = tb.block
+    h = b.header()
+    parts = [f"/* Generated by flexfmu.fmi.native_build for {model_name}: the model of this FMU (ffm.h).\n"
+             " * Do not edit: rebuild the FMU.  Doubles are hex-float literals (exact). */\n",
+             '#include <stdint.h>\n\n#include "ffm.h"\n\n']
+    parts.append(_c_array("int32_t", "IV", [int(v) for v in b.iv], str, 12))
+    parts.append(_c_array("double", "DV", list(b.dv), _c_double, 4))
+    parts.append(_c_array("ffm_var", "VARS", tb.var_kind, lambda kv: f"{{{kv[0]}, {kv[1]}}}", 4))
+    parts.append(_c_array("ffm_input", "INPUTS", tb.inputs,
+                          lambda i: f"{{{_c_string(i[0])}, {i[1]}, {i[2]}, {_c_double(i[3])}, {_c_double(i[4])}}}", 1))
+    parts.append(_c_array("ffm_param", "PARAMS", tb.params,
+                          lambda p: f"{{{_c_string(p[0])}, {p[1]}, {p[2]}, {p[3]}, {p[4]}, {_c_double(p[5])}}}", 1))
+    parts.append(_c_array("ffm_output", "OUTPUTS", tb.outputs, lambda o: f"{{{_c_string(o[0])}, {o[1]}}}", 3))
+    parts.append(_c_array("char *const", "STATE_NAMES", tb.state_names, _c_string, 4))
+    parts.append(_c_array("char *const", "DERIV_NAMES", [f"der({s})" for s in tb.state_names], _c_string, 4))
+    parts.append(_c_array("double", "ATOL", list(tb.atol), _c_double))
+    parts.append(_c_array("double", "NOMINAL", list(tb.nominal), _c_double))
+    parts.append(_c_array("double", "P0", list(tb.model.p0), _c_double))
+    parts.append(_c_array("double", "PDOT0", list(tb.model.pdot0), _c_double))
+    parts.append(_c_array("double", "WHEEL0", [w.speed for w in tb.model.spacecraft.wheels], _c_double))
+    parts.append(_c_array("ffm_tip", "TIPS", tb.tips,
+                          lambda t: f"{{{t[0]}, {t[1]}, {_c_double(t[2])}, {_c_string(t[3])}}}", 1))
+    parts.append(_c_array("double", "TIP_SHAPE", list(tb.tip_shape.ravel()), _c_double))
+    parts.append(_c_array("int32_t", "DAMP_FIRST", tb.damp_first, str, 12))
+    parts.append(_c_array("ffm_patch", "DAMP_PATCH", tb.damp_patch, lambda p: f"{{{p[0]}, {_c_double(p[1])}}}", 2))
+    parts.append(_c_array("ffm_deploy", "DEPLOYS", tb.deploys,
+                          lambda d: f"{{{_c_string(d[0])}, {_c_double(d[1])}, {_c_double(d[2])}, {d[3]}}}", 1))
+    fields = [
+        ("version", "FFM_DESC_VERSION"), ("guid", _c_string(GUID_PLACEHOLDER)),
+        ("model_identifier", _c_string(model_identifier)), ("model_name", _c_string(model_name)),
+        ("fingerprint", FINGERPRINT_PLACEHOLDER),
+        ("iv", "IV"), ("n_iv", str(b.iv.size)), ("dv", "DV"), ("n_dv", str(b.dv.size)),
+        ("n", str(lay.n)), ("n_wheels", str(lay.n_wheels)), ("n_dep", str(h["n_dep"])), ("size", str(lay.size)),
+        ("n_outputs", str(len(tb.outputs))), ("n_vars", str(len(tb.var_kind))), ("vars", "VARS"),
+        ("n_inputs", str(len(tb.inputs))), ("inputs", "INPUTS"), ("n_params", str(len(tb.params))),
+        ("params", "PARAMS"), ("outputs", "OUTPUTS"), ("state_names", "STATE_NAMES"),
+        ("deriv_names", "DERIV_NAMES"), ("atol", "ATOL"),
+        ("nominal", "NOMINAL"), ("p0", "P0"), ("pdot0", "PDOT0"), ("wheel0", "WHEEL0"),
+        ("n_tips", str(len(tb.tips))), ("tips", "TIPS"), ("tip_shape", "TIP_SHAPE"),
+        ("n_damp", str(len(tb.damp_first) - 1)), ("damp_first", "DAMP_FIRST"), ("damp_patch", "DAMP_PATCH"),
+        ("deploys", "DEPLOYS"), ("max_tip_fraction", _c_double(MAX_TIP_FRACTION)),
+        ("stop_time_default", _c_double(stop_time)),
+    ]
+    parts.append("\nconst ffm_desc ffm_model = {\n" + ",\n".join(f"    .{k} = {v}" for k, v in fields) + "\n};\n")
+    return "".join(parts)
+
+
+# ------------------------------------------------------------------------------ modelDescription.xml
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    return repr(float(v))
+
+
+def _units_xml(root: Element, used) -> None:
+    try:
+        _unit_definitions(root, used, {**UNITS, **EXTRA_UNITS})
+    except ValueError as e:
+        raise NativeBuildError(str(e)) from None
+
+
+def _model_description(tb: _Tables, *, guid, model_identifier, model_name, description, initial_deps,
+                       default_experiment, generation_tool, source_files) -> bytes:
+    units = {**UNITS, **EXTRA_UNITS}
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": model_name, "guid": guid, "description": description,
+        "author": "flexfmu", "generationTool": generation_tool, "variableNamingConvention": "structured",
+        "numberOfEventIndicators": "1"})
+    common = {"modelIdentifier": model_identifier, "needsExecutionTool": "false",
+              "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "true",
+              "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true", "providesDirectionalDerivative": "true"}
+    me = SubElement(root, "ModelExchange", {**common, "completedIntegratorStepNotNeeded": "true"})
+    cs = SubElement(root, "CoSimulation", {**common, "canHandleVariableCommunicationStepSize": "true",
+                                           "canInterpolateInputs": "false", "maxOutputDerivativeOrder": "0",
+                                           "canRunAsynchronuously": "false"})
+    for el in (me, cs):
+        sf = SubElement(el, "SourceFiles")
+        for name in source_files:
+            SubElement(sf, "File", name=name)
+    _units_xml(root, [v.get("unit") for v in tb.variables])
+    lc = SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES:
+        SubElement(lc, "Category", name=name, description=text)
+    SubElement(root, "DefaultExperiment", {k: _fmt(v) for k, v in default_experiment.items()})
+    mv = SubElement(root, "ModelVariables")
+    index = {}
+    for i, v in enumerate(tb.variables):
+        index[v["name"]] = i + 1
+    for v in tb.variables:
+        attrs = {"name": v["name"], "valueReference": str(v["valueReference"]), "description": v["description"],
+                 "causality": v["causality"], "variability": v["variability"]}
+        if v.get("initial"):
+            attrs["initial"] = v["initial"]
+        sv = SubElement(mv, "ScalarVariable", attrs)
+        t = {}
+        if v.get("derivative_of"):
+            t["derivative"] = str(index[v["derivative_of"]])
+        if v.get("start") is not None:
+            t["start"] = _fmt(v["start"])
+        if v["type"] == "Real" and v.get("unit"):
+            t["unit"] = v["unit"]
+            if units[v["unit"]][2] and v["unit"].startswith("rad"):
+                t["displayUnit"] = units[v["unit"]][2][0][0]
+        if v.get("reinit"):
+            t["reinit"] = "true"
+        SubElement(sv, v["type"], t)
+    ms = SubElement(root, "ModelStructure")
+    outs = [v for v in tb.variables if v["causality"] == "output"]
+    derivs = [v for v in tb.variables if v.get("derivative_of")]
+    states = [v for v in tb.variables if v["name"].startswith("state.")]
+    o = SubElement(ms, "Outputs")
+    for v in outs:      # as the pythonfmu FMU: no direct feed-through at a communication point
+        SubElement(o, "Unknown", index=str(index[v["name"]]), dependencies="")
+    d = SubElement(ms, "Derivatives")
+    for v in derivs:
+        deps = sorted(index[n] for n in v["dependencies"])
+        SubElement(d, "Unknown", index=str(index[v["name"]]), dependencies=" ".join(map(str, deps)))
+    iu = SubElement(ms, "InitialUnknowns")
+    for v in outs:
+        deps = sorted(index[n] for n in initial_deps.get(v["name"], []))
+        SubElement(iu, "Unknown", index=str(index[v["name"]]), dependencies=" ".join(map(str, deps)))
+    for v in states + derivs:       # computed from every parameter and input: no dependencies attribute (= all)
+        SubElement(iu, "Unknown", index=str(index[v["name"]]))
+    return parseString(tostring(root, "UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+# ------------------------------------------------------------------------------ compiling
+def compile_flags() -> list[str]:
+    """The flags of the native FMU binary: the core's (C99, -O3, no FP contraction, generic
+    x86-64) plus warnings as errors and hidden symbols."""
+    return core_build.flags() + ["-Wall", "-Wextra", "-Werror", "-fvisibility=hidden"]
+
+
+def _run(cmd: list[str]) -> None:
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise NativeBuildError(f"{' '.join(cmd)} failed ({res.returncode}):\n{res.stderr.strip()}")
+
+
+def _cached_objects(cc: str, src: Path, shared: list[str]) -> list[Path]:
+    """The object files of the sources every native FMU shares (the core and the wrapper),
+    compiled once per content, flags and compiler into $XDG_CACHE_HOME/flexfmu/native-fmu/<hash>/
+    (written atomically: concurrent builds share them)."""
+    h = hashlib.sha256(f"{cc}\0{' '.join(compile_flags())}\0".encode())
+    for name in sorted(p.name for p in src.iterdir() if p.name != DATA_SOURCE):
+        h.update(name.encode() + b"\0" + (src / name).read_bytes() + b"\0")
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    cache = Path(base) / "flexfmu" / "native-fmu" / h.hexdigest()[:20]
+    cache.mkdir(parents=True, exist_ok=True)
+    objects = []
+    for name in shared:
+        obj = cache / (Path(name).stem + ".o")
+        if not obj.is_file():
+            tmp = cache / f".{obj.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
+            try:
+                _run(cc.split() + compile_flags() + ["-c", "-I", str(src), str(src / name), "-o", str(tmp)])
+                os.replace(tmp, obj)
+            finally:
+                if tmp.exists():
+                    tmp.unlink()
+        objects.append(obj)
+    return objects
+
+
+def _compile(src: Path, out: Path, sources: list[str], work: Path) -> None:
+    """Compile ``sources`` (in ``src``) into the shared library ``out``; only fmi2* exported.
+    The shared sources' objects are cached; the FMU's own data (ffm_data.c) is compiled each time."""
+    cc = core_build.find_compiler()
+    if cc is None:
+        raise NativeBuildError("no C compiler found (set CC, or install cc/gcc/clang): a native FMU is compiled")
+    exports = work / "exports.map"
+    exports.write_text("{\n  global: fmi2*;\n  local: *;\n};\n", encoding="ascii")
+    link = [f"-Wl,--version-script={exports}", "-Wl,-z,defs", "-Wl,--as-needed"] if platform.system() == "Linux" else []
+    objects = _cached_objects(cc, src, [s for s in sources if s != DATA_SOURCE])
+    data_obj = work / "ffm_data.o"
+    _run(cc.split() + compile_flags() + ["-c", "-I", str(src), str(src / DATA_SOURCE), "-o", str(data_obj)])
+    _run(cc.split() + compile_flags() + [str(o) for o in objects] + [str(data_obj)] + link + ["-o", str(out), "-lm"])
+
+
+def _platform_dir() -> str:
+    machine = platform.machine().lower()
+    system = platform.system()
+    if system == "Linux" and machine in ("x86_64", "amd64"):
+        return "linux64"
+    if system == "Darwin":
+        return "darwin64"
+    if system == "Windows":
+        return "win64"
+    return f"{machine}-{system.lower()}"
+
+
+# ------------------------------------------------------------------------------ fingerprint
+def native_source_fingerprint(toml_text: str) -> str:
+    """sha256 of what a native spacecraft FMU is built from: the TOML, the flexfmu parts
+    its tables come from (FINGERPRINTED) and the compiler flags."""
+    h = hashlib.sha256(f"{NATIVE_KIND}\0{' '.join(compile_flags())}\0".encode())
+    h.update(toml_text.encode() + b"\0")
+    files = set()
+    for item in FINGERPRINTED:
+        p = PACKAGE_DIR / item
+        files |= {f for f in p.rglob("*") if f.is_file()} if p.is_dir() else {p}
+    for f in sorted(files):
+        if "__pycache__" in f.parts or f.suffix in (".pyc", ".so", ".nbi", ".nbc", ".tmp") or "_lib" in f.parts:
+            continue
+        h.update(f.relative_to(PACKAGE_DIR).as_posix().encode() + b"\0" + hashlib.sha256(f.read_bytes()).digest())
+    return h.hexdigest()
+
+
+def native_fmu_is_current(path: Union[str, Path], toml_text: Optional[str] = None) -> bool:
+    """Whether the native FMU at ``path`` was built by these sources (and from ``toml_text``)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            info = json.loads(z.read(f"resources/{BUILD_INFO}"))
+            embedded = z.read("resources/spacecraft.toml").decode("utf-8")
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        return False
+    if info.get("kind") != NATIVE_KIND or (toml_text is not None and embedded != toml_text):
+        return False
+    return info.get("fingerprint") == native_source_fingerprint(embedded)
+
+
+# ------------------------------------------------------------------------------ the build
+def _zip_fmu(stage: Path, dest_file) -> None:
+    """The staged folder as an FMU: sorted entries, fixed timestamps (a rebuild gives the same bytes)."""
+    with zipfile.ZipFile(dest_file, "w", zipfile.ZIP_DEFLATED) as z:
+        for p in sorted(stage.rglob("*")):
+            if p.is_dir():
+                continue
+            zi = zipfile.ZipInfo(p.relative_to(stage).as_posix(), date_time=(1980, 1, 1, 0, 0, 0))
+            zi.compress_type = zipfile.ZIP_DEFLATED
+            zi.external_attr = (0o755 if p.suffix in (".so", ".dylib", ".dll") else 0o644) << 16
+            z.writestr(zi, p.read_bytes())
+
+
+def _guid(stage_sources: Path, md_without_guid: bytes) -> tuple[str, int]:
+    """(GUID, 64-bit fingerprint) hashed from the sources (data included) and the model description."""
+    h = hashlib.sha256()
+    for p in sorted(stage_sources.iterdir()):
+        h.update(p.name.encode() + b"\0" + hashlib.sha256(p.read_bytes()).digest())
+    h.update(md_without_guid)
+    digest = h.digest()
+    return "{" + str(uuid.UUID(bytes=digest[:16])) + "}", int.from_bytes(digest[16:24], "little")
+
+
+def build_native_fmu(spacecraft: Union[str, Path], out_dir: Union[str, Path] = "fmus", *, fmi_version: int = 2,
+                     overrides: Optional[Mapping[str, Any]] = None, name: Optional[str] = None) -> Path:
+    """One native spacecraft FMU (FMI 2.0, Model Exchange + Co-Simulation) from a built-in
+    name or a TOML path -> ``out_dir/<name>.fmu``.  ``overrides`` (override names -> values,
+    as ``flexfmu simulate --set``) are built in, making a variant named ``name`` (default the
+    spacecraft's name).  Raises ConfigError for a bad description, NativeBuildError when the
+    FMU cannot be built."""
+    if fmi_version != 2:
+        raise ValueError(f"fmi_version = {fmi_version!r}: native FMUs are FMI 2.0 for now (FMI 3.0 is a later "
+                         "increment of issue 11)")
+    try:
+        from importlib.metadata import version
+        ff_version = version("flexfmu")
+    except Exception:  # noqa: BLE001 - an uninstalled tree
+        ff_version = "unknown"
+    text, file, sc = _source_text(spacecraft, overrides, name)
+    ident = _ident(sc.name)
+    model_identifier = f"flexfmu_{ident}_native"
+    model_name = f"flexfmu_{ident}"
+    stop = 2700.0 if any(m.deploy is not None for m in sc.members) else 600.0
+    experiment = {"startTime": 0.0, "stopTime": stop, "stepSize": 1.0, "tolerance": 1e-9}
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    dest = out / f"{ident}.fmu"
+    with _build_lock(out, ident), tempfile.TemporaryDirectory(prefix="flexfmu_native_") as td:
+        work = Path(td)
+        slave = _slave(text, work)
+        tb = _tables(text, file, sc, slave)
+        description = slave.description or f"flexfmu spacecraft '{sc.name}'"
+        initial_deps = slave.initial_dependencies()
+        stage = work / "fmu"
+        src = stage / "sources"
+        src.mkdir(parents=True)
+        for f in CORE_SOURCES + CORE_HEADERS:
+            shutil.copy2(CORE_DIR / f, src / f)
+        for f in WRAPPER_SOURCES + WRAPPER_HEADERS:
+            shutil.copy2(WRAPPER_DIR / f, src / f)
+        data = _c_data(tb, model_identifier, model_name, stop)
+        (src / DATA_SOURCE).write_text(data, encoding="utf-8")
+        sources = list(CORE_SOURCES + WRAPPER_SOURCES) + [DATA_SOURCE]
+        md_args = dict(model_identifier=model_identifier, model_name=model_name, description=description,
+                       initial_deps=initial_deps, default_experiment=experiment,
+                       generation_tool=f"flexfmu {ff_version} (native, C core)", source_files=sources)
+        guid, fingerprint = _guid(src, _model_description(tb, guid=GUID_PLACEHOLDER, **md_args))
+        (src / DATA_SOURCE).write_text(data.replace(GUID_PLACEHOLDER, guid).replace(
+            FINGERPRINT_PLACEHOLDER, f"0x{fingerprint:016x}ULL"), encoding="utf-8")
+        md = _model_description(tb, guid=guid, **md_args)
+        (stage / "modelDescription.xml").write_bytes(md)
+        res = stage / "resources"
+        res.mkdir()
+        (res / "spacecraft.toml").write_text(text, encoding="utf-8")
+        (res / BUILD_INFO).write_text(json.dumps({"kind": NATIVE_KIND, "fingerprint": native_source_fingerprint(text),
+                                                  "guid": guid}, indent=1, sort_keys=True), encoding="utf-8")
+        bindir = stage / "binaries" / _platform_dir()
+        bindir.mkdir(parents=True)
+        suffix = {"darwin64": ".dylib", "win64": ".dll"}.get(_platform_dir(), ".so")
+        _compile(src, bindir / f"{model_identifier}{suffix}", sources, work)
+        _write_atomically(dest, lambda f: _zip_fmu(stage, f))
+    return dest

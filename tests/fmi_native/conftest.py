@@ -1,0 +1,45 @@
+"""Session fixtures: the native FMUs (sfu, pmc) built once per session into a temporary folder."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))  # native_fmu_helpers
+
+
+@pytest.fixture(scope="session")
+def native_dir(tmp_path_factory):
+    from flexfmu.fmi.native_build import build_native_fmu
+    from flexfmu.native import build as core_build
+
+    if core_build.find_compiler() is None:  # pragma: no cover - every CI image has cc
+        pytest.skip("no C compiler: native FMUs are compiled")
+    out = tmp_path_factory.mktemp("native_fmus")
+    for name in ("sfu", "pmc"):
+        build_native_fmu(name, out)
+    return out
+
+
+@pytest.fixture(scope="session")
+def native_fmus(native_dir):
+    return {p.stem: p for p in native_dir.glob("*.fmu")}
+
+
+@pytest.fixture(scope="session")
+def native_extracted(native_fmus):
+    """name -> (model description, extraction folder): one extraction for all instances."""
+    from fmpy import extract, read_model_description
+
+    return {name: (read_model_description(str(p)), extract(str(p))) for name, p in native_fmus.items()}
+
+
+@pytest.fixture
+def make(native_extracted):
+    """make(fmu="sfu", kind="cs" | "me", ...) -> an instance (native_fmu_helpers.Inst), freed after the test."""
+    from native_fmu_helpers import Factory
+
+    f = Factory(native_extracted)
+    yield f
+    f.close()
