@@ -23,6 +23,12 @@ with one shorter last step that ends exactly at the stop time (reported in
 the summary's warnings), never rounded up.  With ``[experiment.adaptive]``,
 steps are cut short to land exactly on every ``record.interval`` (no
 interpolation: each row is a communication point).
+
+:func:`run` (``flexfmu.run``) is the Python entry point: a scenario file or
+:class:`Scenario` plus overrides (the names of ``flexfmu run --set``), run in
+memory (nothing written but the FMUs' build cache) unless ``out`` is given;
+it returns the recording as a numpy structured array (``time`` [s], then one
+field per ``instance.variable``, as fmpy's ``simulate_fmu``) with the summary.
 """
 from __future__ import annotations
 
@@ -34,6 +40,7 @@ import math
 import os
 import sys
 import time as _time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Optional
@@ -44,7 +51,7 @@ from ..config.errors import ConfigError, Problem
 from .connections import Connection, ConnectionError_, Port
 from .master import ALGORITHMS, MAX_TICKS, StopCondition
 from .plots import plot_run
-from .scenario import Scenario
+from .scenario import Scenario, annotate, load_scenario, with_overrides
 from .units import FMUUnit, UnitError
 
 BUILTIN_NON_SPACECRAFT = ("orbit", "controller")
@@ -53,10 +60,16 @@ VERDICTS = ("completed", "tumbled", "stopped", "failed", "interrupted")
 
 @dataclass
 class RunSummary:
-    verdict: str                  # one of VERDICTS
+    """The outcome of a run: ``verdict`` (one of VERDICTS) and its ``message``; ``path``
+    of ``results.csv`` (None for a run in memory); ``summary`` as in summary.json;
+    ``data`` the recording, a numpy structured array with ``time`` [s] first, then one
+    float field per recorded ``instance.variable`` (the rows up to the verdict)."""
+
+    verdict: str
     message: str
-    path: Path
+    path: Optional[Path]
     summary: dict
+    data: Optional[np.ndarray] = None
 
 
 def resolve_fmu(source: str, scenario_dir: Path, fmu_dir: Path, rebuild: bool = False,
@@ -127,7 +140,11 @@ def _variant(source: str, scenario_dir: Path, fmu_dir: Path, rebuild: bool, over
     target = fmu_dir / f"{name}.fmu"
     if _reusable(target, rebuild):           # the name's digest covers the overrides
         return target
-    text = variant_toml(base, overrides, name)
+    try:
+        text = variant_toml(base, overrides, name)
+    except ConfigError as e:               # keyed under "overrides" (the caller adds the instance)
+        raise ConfigError([Problem("overrides" + (f": {p.key}" if p.key else ""), p.message, p.file)
+                           for p in e.problems]) from None
     vdir = fmu_dir / "variants"
     vdir.mkdir(parents=True, exist_ok=True)
     (vdir / f"{name}.toml").write_text(text)
@@ -288,43 +305,158 @@ def run_scenario(scenario: Scenario, out_dir, fmu_dir="fmus", progress: Optional
     built); a run that fails, tumbles or is interrupted returns its verdict."""
     from ..outdir import prepare_output
 
-    period = orbit_period_of(scenario)
-    T = experiment_time(scenario, stop_time, period)
+    _times(scenario, stop_time)                  # before the folder is touched
     with prepare_output(out_dir, kind="run", overwrite=overwrite) as out:
-        units = _load_units(scenario, Path(fmu_dir), rebuild)
+        return run_in_folder(scenario, out, fmu_dir, progress, rebuild, stop_time, plots)
+
+
+def run_in_folder(scenario: Scenario, out, fmu_dir="fmus", progress: Optional[Callable[[float], None]] = None,
+                  rebuild: bool = False, stop_time: Optional[float] = None, plots: bool = True,
+                  fmu_paths: Optional[dict] = None, unzip_dirs: Optional[dict] = None) -> RunSummary:
+    """:func:`run_scenario` into an already prepared and locked
+    :class:`~flexfmu.outdir.OutputFolder` ``out`` (a batch member declares its own
+    files beside the run's).  ``fmu_paths`` maps instance names to FMU files
+    resolved beforehand (a batch builds them once): those are used as they are,
+    neither looked up nor checked against the sources again; ``unzip_dirs`` maps
+    instance names to folders where their FMU is already extracted (kept by the
+    caller: a batch worker extracts each FMU once for all its members)."""
+    period, T = _times(scenario, stop_time)
+    master = _start(scenario, Path(fmu_dir), rebuild, T, fmu_paths, unzip_dirs)
+    stream = ResultsStream(out.record("results.csv"), master.recording.names)
+    master.recording.sink = stream.append
+    wall = _drive(master, progress, stream.close)
+    return _finish(scenario, master, out, T, period, wall, plots, stream.error)
+
+
+def run_in_memory(scenario: Scenario, fmu_dir="fmus", progress: Optional[Callable[[float], None]] = None,
+                  rebuild: bool = False, stop_time: Optional[float] = None) -> RunSummary:
+    """:func:`run_scenario` without an output folder: the recording and the summary
+    are returned (``path`` None); nothing is written but missing FMUs into ``fmu_dir``."""
+    period, T = _times(scenario, stop_time)
+    master = _start(scenario, Path(fmu_dir), rebuild, T)
+    wall = _drive(master, progress)
+    summary = _summary(scenario, master, T, period, wall)
+    return RunSummary(summary["verdict"], master.message, None, summary, _structured(master.recording))
+
+
+def run(scenario, overrides=None, *, stop_time: Optional[float] = None, out=None, fmus=None,
+        plots: bool = False, overwrite: bool = False, rebuild: bool = False,
+        progress: Optional[Callable[[float], None]] = None) -> RunSummary:
+    """Run a scenario (a TOML path or a :class:`Scenario`) with ``overrides`` (a mapping,
+    (name, value) pairs or ``"NAME=VALUE"`` strings; the names of ``flexfmu run --set``)
+    and return a :class:`RunSummary` whose ``data`` is the recording (structured array,
+    ``time`` [s] then ``instance.variable`` fields) and ``summary`` the summary dict.
+
+    In memory unless ``out`` (a folder) is given: then results.csv, summary.json and,
+    with ``plots``, the plots are written there as by ``flexfmu run``.  ``fmus`` is
+    where FMUs are found and missing ones built (default: :func:`default_fmu_dir`).
+    Bad input raises ConfigError naming file, key and override; a run that fails,
+    tumbles or is interrupted returns its verdict."""
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    sc = with_overrides(sc, override_pairs(overrides))
+    fmu_dir = default_fmu_dir() if fmus is None else Path(fmus)
+    if out is None:
+        return run_in_memory(sc, fmu_dir, progress, rebuild, stop_time)
+    return run_scenario(sc, out, fmu_dir, progress, rebuild, stop_time, plots, overwrite)
+
+
+def override_pairs(overrides) -> list:
+    """``overrides`` as (name, value) pairs: a mapping, pairs, or ``"NAME=VALUE"`` strings
+    (as typed after ``--set``); ConfigError for a string without ``=``."""
+    if not overrides:
+        return []
+    items = list(overrides.items()) if isinstance(overrides, dict) else list(overrides)
+    out = []
+    for item in items:
+        if isinstance(item, str):
+            if "=" not in item:
+                raise ConfigError(Problem(f"override {item!r}", "expected NAME=VALUE"))
+            k, v = item.split("=", 1)
+            item = (k.strip(), v.strip())
+        out.append(item)
+    return out
+
+
+def default_fmu_dir() -> Path:
+    """Where the Python API keeps the FMUs it builds: ``$XDG_CACHE_HOME/flexfmu/fmus``
+    (default ``~/.cache/flexfmu/fmus``); an FMU built from other sources is rebuilt."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "flexfmu" / "fmus"
+
+
+@contextmanager
+def _noted(scenario: Scenario):
+    """A ConfigError raised inside names the overrides that set the keys it is about."""
+    try:
+        yield
+    except ConfigError as e:
+        if not scenario.notes:
+            raise
+        raise annotate(e, scenario.notes) from None
+
+
+def _times(scenario: Scenario, stop_time) -> tuple[Optional[float], float]:
+    """(orbit period [s] or None, stop time [s]), checked (see :func:`experiment_time`)."""
+    with _noted(scenario):
+        period = orbit_period_of(scenario)
+        return period, experiment_time(scenario, stop_time, period)
+
+
+def _start(scenario: Scenario, fmu_dir: Path, rebuild: bool, T: float, fmu_paths: Optional[dict] = None,
+           unzip_dirs: Optional[dict] = None):
+    """The units loaded and checked, and a master over them (not yet initialized)."""
+    with _noted(scenario):
+        units = _load_units(scenario, fmu_dir, rebuild, fmu_paths, unzip_dirs)
         try:
-            master = _make_master(scenario, units, T)
+            return _make_master(scenario, units, T)
         except BaseException:
             _release(units)
             raise
-        wall0 = _time.perf_counter()
-        stream = ResultsStream(out.record("results.csv"), master.recording.names)
-        master.recording.sink = stream.append
-        try:
-            master.run(progress)
-        finally:
-            master.terminate()
-            stream.close()
-        wall = _time.perf_counter() - wall0
-        return _finish(scenario, master, out, T, period, wall, plots, stream.error)
 
 
-def _load_units(scenario: Scenario, fmu_dir: Path, rebuild: bool) -> dict:
+def _drive(master, progress, close: Optional[Callable[[], None]] = None) -> float:
+    """Run the master to its verdict and terminate its units; the wall time [s]."""
+    wall0 = _time.perf_counter()
+    try:
+        master.run(progress)
+    finally:
+        master.terminate()
+        if close is not None:
+            close()
+    return _time.perf_counter() - wall0
+
+
+def _structured(recording) -> np.ndarray:
+    """The recording as a structured array: ``time`` then one float64 field per name."""
+    t, Y = recording.arrays()
+    data = np.zeros(t.size, dtype=[("time", "f8")] + [(n, "f8") for n in recording.names])
+    data["time"] = t
+    for i, n in enumerate(recording.names):
+        data[n] = Y[:, i]
+    return data
+
+
+def _load_units(scenario: Scenario, fmu_dir: Path, rebuild: bool, fmu_paths: Optional[dict] = None,
+                unzip_dirs: Optional[dict] = None) -> dict:
     """FMU units of the scenario, every name and value checked; ConfigError otherwise."""
     problems: list[Problem] = []
     paths = {}
     for i, f in enumerate(scenario.fmus):
+        if fmu_paths and f.name in fmu_paths:
+            paths[f.name] = Path(fmu_paths[f.name])
+            continue
         try:
             paths[f.name] = resolve_fmu(f.fmu, scenario.directory, fmu_dir, rebuild, f.overrides)
-        except ConfigError as e:
-            problems += [Problem(f"fmus[{i}] ({f.name})", p.message, scenario.file) for p in e.problems]
+        except ConfigError as e:          # an override's problem keeps its key ("overrides: NAME")
+            problems += [Problem(f"fmus[{i}] ({f.name})" + (f".{p.key}" if p.key.startswith("overrides") else ""),
+                                 p.message, scenario.file) for p in e.problems]
     if problems:
         raise ConfigError(problems)
     units = {}
     try:
         for i, f in enumerate(scenario.fmus):
             try:
-                units[f.name] = FMUUnit(f.name, str(paths[f.name]))
+                units[f.name] = FMUUnit(f.name, str(paths[f.name]), unzip_dir=(unzip_dirs or {}).get(f.name))
             except UnitError as e:
                 problems.append(Problem(f"fmus[{i}] ({f.name}).fmu", f"{paths[f.name]}: {e.detail}", scenario.file))
         if problems:
@@ -442,8 +574,9 @@ def _warnings(master, T: float) -> list[str]:
     return out
 
 
-def _finish(scenario: Scenario, master, out, T: float, period: Optional[float], wall: float,
-            plots: bool, write_error: Optional[str] = None) -> RunSummary:
+def _summary(scenario: Scenario, master, T: float, period: Optional[float], wall: float,
+             write_error: Optional[str] = None) -> dict:
+    """The summary of a finished master (summary.json's content)."""
     t, Y = master.recording.arrays()
     names = master.recording.names
     verdict = {"finished": "completed"}.get(master.status, master.status)
@@ -463,6 +596,15 @@ def _finish(scenario: Scenario, master, out, T: float, period: Optional[float], 
         "warnings": _warnings(master, T) + ([write_error] if write_error else []),
         "wall_time_s": round(wall, 3), "orbit_period_s": period, "outputs": outputs,
     }
+    return summary
+
+
+def _finish(scenario: Scenario, master, out, T: float, period: Optional[float], wall: float,
+            plots: bool, write_error: Optional[str] = None) -> RunSummary:
+    summary = _summary(scenario, master, T, period, wall, write_error)
+    verdict = summary["verdict"]
+    t, Y = master.recording.arrays()
+    names = master.recording.names
     spath = out.record("summary.json")
     _write_json(spath, summary)
     message = master.message
@@ -477,7 +619,7 @@ def _finish(scenario: Scenario, master, out, T: float, period: Optional[float], 
         except Exception as e:                 # plots never cost the results
             summary["plot_error"] = f"{type(e).__name__}: {e}"
             _write_json(spath, summary)
-    return RunSummary(verdict, message, out.path / "results.csv", summary)
+    return RunSummary(verdict, message, out.path / "results.csv", summary, _structured(master.recording))
 
 
 def _write_json(path: Path, data: dict) -> None:
