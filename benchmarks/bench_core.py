@@ -1,11 +1,16 @@
-"""Physics-core benchmark (issue: physics core).  Run:  python benchmarks/bench_core.py
+"""Physics-core benchmark.  Run:  python benchmarks/bench_core.py
 
 Measures, on this machine:
   * one right-hand-side evaluation of the built-in `pmc` and `sfu` models
-    (median of 7 repeats of 2000 calls, mid-deployment state for sfu);
+    (median of 7 repeats, mid-deployment state for sfu) through the compiled
+    core (flexfmu.native.Core.derivative: copies + one ctypes call) and through
+    the reference flexfmu.dynamics.eom.derivative (the Python path, used when
+    the core is not available), in the same run;
   * wall time of `flexfmu simulate sfu --stop-time 2700` (0.5 orbit, in-plane
-    symmetric deployment 3 -> 9.7 m in 600 s), end to end as a user runs it.
-Budgets: pmc <= 100 us, sfu <= 50 us, simulate <= 5 s.
+    symmetric deployment 3 -> 9.7 m in 600 s), end to end as a user runs it, and
+    of the bare interpreter importing flexfmu.cli (what dominates a short run).
+Budgets (issue 10): one right-hand side sfu <= 2 us, pmc <= 10 us in C
+(benchmarks/bench_native.py also times the C loop alone); simulate <= 1 s.
 """
 from __future__ import annotations
 
@@ -17,13 +22,26 @@ import time
 
 import numpy as np
 
+from flexfmu import native
 from flexfmu.config import load_spacecraft
 from flexfmu.dynamics.eom import Inputs, derivative
 from flexfmu.dynamics.structure import build
 from flexfmu.simulate import initial_state
 
 
-def rhs_time(name: str, t: float, calls: int = 2000, repeats: int = 7) -> tuple[float, int, int]:
+def _median_us(fn, calls: int, repeats: int = 7) -> float:
+    fn()
+    runs = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        runs.append((time.perf_counter() - t0) / calls * 1e6)
+    return statistics.median(runs)
+
+
+def rhs_times(name: str, t: float) -> tuple[float, float, float, int, int]:
+    """(C us, eom us, max |C - eom| / max |eom|, n, quadrature points) of one right-hand side."""
     sc = load_spacecraft(name)
     model = build(sc)
     orbit = sc.orbit.to_orbit()
@@ -34,30 +52,38 @@ def rhs_time(name: str, t: float, calls: int = 2000, repeats: int = 7) -> tuple[
     x[lay.p_dot] += 1e-4 * rng.standard_normal(lay.n)
     u = Inputs.zero(model)
     _, thd, _, _, n2 = orbit.state_scalar(t)
-    derivative(model, t, x, u, thd, n2)
-    runs = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            derivative(model, t, x, u, thd, n2)
-        runs.append((time.perf_counter() - t0) / calls * 1e6)
-    return statistics.median(runs), lay.n, model.static.m.size + (model.deploy_points.xi.size if model.deploying else 0)
+    core = native.Core(model)
+    ref, _ = derivative(model, t, x, u, thd, n2)
+    got, _ = core.derivative(t, x, u, thd, n2)
+    diff = float(np.abs(got - ref).max() / np.abs(ref).max())
+    c_us = _median_us(lambda: core.derivative(t, x, u, thd, n2), 2000)
+    py_us = _median_us(lambda: derivative(model, t, x, u, thd, n2), 50)
+    npts = model.static.m.size + (model.deploy_points.xi.size if model.deploying else 0)
+    return c_us, py_us, diff, lay.n, npts
 
 
-def simulate_time() -> float:
-    with tempfile.TemporaryDirectory() as d:
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "flexfmu.cli", "simulate", "sfu", "--stop-time", "2700", "--out", d],
-                       check=True, stdout=subprocess.DEVNULL)
-        return time.perf_counter() - t0
+def wall(cmd: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t0
 
 
 def main() -> None:
-    for name, t, budget in (("pmc", 0.0, 100.0), ("sfu", 300.0, 50.0)):
-        us, n, npts = rhs_time(name, t)
-        print(f"rhs {name:4s}: {us:7.1f} us per evaluation (n = {n} coordinates, {npts} quadrature points; "
-              f"budget {budget:.0f} us)")
-    print(f"simulate sfu 0.5 orbit deployment: {simulate_time():.2f} s wall (budget 5 s)")
+    if not native.available():
+        sys.exit(f"the compiled core is not available: {native.unavailable_reason()}")
+    for name, t, budget in (("pmc", 0.0, 10.0), ("sfu", 300.0, 2.0)):
+        c_us, py_us, diff, n, npts = rhs_times(name, t)
+        print(f"rhs {name:4s}: C {c_us:6.2f} us, reference eom {py_us:7.1f} us (x{py_us / c_us:.0f}) per evaluation "
+              f"(n = {n} coordinates, {npts} quadrature points; budget {budget:g} us in C); "
+              f"max |C - eom| / max |eom| = {diff:.1e}")
+    runs = []
+    for _ in range(3):
+        with tempfile.TemporaryDirectory() as d:          # a new folder per run: simulate keeps old results
+            runs.append(wall([sys.executable, "-m", "flexfmu.cli", "simulate", "sfu", "--stop-time", "2700",
+                              "--out", d]))
+    imports = [wall([sys.executable, "-c", "import flexfmu.cli"]) for _ in range(3)]
+    print(f"simulate sfu 0.5 orbit deployment: {statistics.median(runs):.2f} s wall (median of 3; budget 1 s); "
+          f"interpreter + import flexfmu.cli alone: {statistics.median(imports):.2f} s")
 
 
 if __name__ == "__main__":

@@ -10,8 +10,16 @@ FMU, whose doStep costs under a microsecond in Python, the difference is the
 overhead itself; for the spacecraft FMUs it is within the run-to-run spread
 of the integration (milliseconds), so the dispatch cost is also measured
 directly: a getReal of one output (cached) through fmpy.
+
+The spacecraft FMUs run on the compiled core (the slave's ``engine`` "c");
+the same doSteps of ``sfu`` on the Python path (``FLEXFMU_NATIVE=0``, the
+reference equations of flexfmu.dynamics.eom) are timed in a subprocess, 10
+steps, for the ratio.  Every step from t = 0 is mid-deployment for sfu (3 ->
+9.7 m over [0, 600] s).
 """
 import importlib.util
+import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -60,8 +68,20 @@ def _direct(unzip_dir, steps, h):
     slave.exit_initialization_mode()
     t0 = time.perf_counter()
     for k in range(steps):
-        slave.do_step(k * h, h)
+        if not slave.do_step(k * h, h):
+            raise RuntimeError(f"doStep at t = {k * h} s failed")
+    _direct.engine = getattr(slave, "engine", "?")
     return (time.perf_counter() - t0) / steps
+
+
+def _python_path(unzip_dir, steps, h) -> float:
+    """Seconds per doStep on the Python path, in a process where FLEXFMU_NATIVE=0."""
+    env = dict(os.environ, FLEXFMU_NATIVE="0")
+    out = subprocess.run([sys.executable, __file__, "--direct", str(unzip_dir), str(steps), str(h)], env=env,
+                         check=True, capture_output=True, text=True).stdout.split()
+    if out[0] != "python":
+        raise RuntimeError(f"FLEXFMU_NATIVE=0: the slave ran on engine {out[0]!r}")
+    return float(out[1])
 
 
 def main():
@@ -72,10 +92,18 @@ def main():
             _, d = _fmpy(path, steps, h)            # warm-up (compilation, caches)
             direct = _direct(d, steps, h)
             total, _ = _fmpy(path, steps, h)
+            engine = f", engine {_direct.engine}" if Path(path).stem != "orbit" else ""
             print(f"{Path(path).name:10s} doStep({h:g} s): {total * 1e6:9.1f} us through fmpy, "
                   f"{direct * 1e6:9.1f} us in Python, difference {(total - direct) * 1e6:7.1f} us; "
-                  f"one getReal through fmpy {_fmpy.get_us:.1f} us")
+                  f"one getReal through fmpy {_fmpy.get_us:.1f} us{engine}")
+            if Path(path).stem == "sfu":
+                py = _python_path(d, 10, h)
+                print(f"{'':10s} the same doSteps on the Python path (FLEXFMU_NATIVE=0): {py * 1e6:9.1f} us "
+                      f"in Python (x{py / direct:.0f})")
 
 
-if __name__ == "__main__":
+if __name__ == "__main__" and sys.argv[1:2] == ["--direct"]:       # the subprocess of _python_path
+    per_step = _direct(sys.argv[2], int(sys.argv[3]), float(sys.argv[4]))
+    print(_direct.engine, per_step)
+elif __name__ == "__main__":
     main()

@@ -6,8 +6,8 @@ t = 300 s) and ``pmc`` (and ``pmc-system``) models, median of 15 repeats:
 * ``C loop``: fc_rhs called in a C loop (fc_rhs_repeat), the cost an
   integrator running in C sees;
 * ``C via Python``: flexfmu.native.Core.derivative (copies + one ctypes call);
-* ``numba``: today's flexfmu.dynamics.fast.derivative (numba kernels when
-  numba is installed, else its numpy path), measured in the same run.
+* ``eom``: the reference flexfmu.dynamics.eom.derivative (the Python path,
+  which runs when the core is not available), measured in the same run.
 
 One output sample (every output of flexfmu.dynamics.outputs, H and energies
 included): Core.outputs against the reference evaluate_outputs.
@@ -24,8 +24,7 @@ import numpy as np
 
 from flexfmu import native
 from flexfmu.config import load_spacecraft
-from flexfmu.dynamics.eom import Inputs            # before fast: eom imports fast at its end
-from flexfmu.dynamics import fast, jit  # noqa: E402,I001
+from flexfmu.dynamics.eom import Inputs, derivative
 from flexfmu.dynamics.outputs import evaluate_outputs
 from flexfmu.dynamics.structure import build
 from flexfmu.simulate import initial_state
@@ -69,30 +68,29 @@ def case(name: str, t: float):
     u = Inputs.zero(model)
     _, thd, _, _, n2 = orbit.state_scalar(t)
     core = native.Core(model)
-    ref, _ = fast.derivative(model, t, x, u, thd, n2)
+    ref, _ = derivative(model, t, x, u, thd, n2)
     got, _ = core.derivative(t, x, u, thd, n2)
     diff = float(np.abs(got - ref).max() / np.abs(ref).max())
-    slow = name == "pmc-system"          # the numpy path takes milliseconds there
+    slow = name == "pmc-system"          # the reference takes many milliseconds there
     c_loop = _c_loop_us(core, 5000)
     c_py = _median_us(lambda: core.derivative(t, x, u, thd, n2), 2000)
-    nb = _median_us(lambda: fast.derivative(model, t, x, u, thd, n2), 20 if slow else 2000)
+    py = _median_us(lambda: derivative(model, t, x, u, thd, n2), 3 if slow else 50)
     out_c = _median_us(lambda: core.outputs(t, x, u, thd, n2), 2000)
     out_py = _median_us(lambda: evaluate_outputs(model, t, x, u, thd, n2), 5 if slow else 200)
     npts = model.static.m.size + (model.deploy_points.xi.size if model.deploying else 0)
-    return dict(name=name, n=lay.n, points=npts, groups=core.block.groups, c_loop=c_loop, c_py=c_py, numba=nb,
+    return dict(name=name, n=lay.n, points=npts, groups=core.block.groups, c_loop=c_loop, c_py=c_py, eom=py,
                 diff=diff, out_c=out_c, out_py=out_py)
 
 
 def main() -> None:
-    print(f"numba path: {'numba kernels' if jit.AVAILABLE else 'numpy (numba not installed)'}")
     for name, t in (("sfu", 300.0), ("pmc", 0.0), ("pmc-system", 0.0)):
         r = case(name, t)
         budget = BUDGET_US.get(name)
         btxt = f"; budget {budget:g} us" if budget else ""
         print(f"rhs {name:10s} n = {r['n']:2d}, {r['points']:4d} points: C loop {r['c_loop']:7.2f} us, "
-              f"C via Python {r['c_py']:7.2f} us, numba path {r['numba']:8.2f} us "
-              f"(x{r['numba'] / r['c_loop']:.1f} C loop, x{r['numba'] / r['c_py']:.1f} via Python){btxt}; "
-              f"max |C - fast| / max |fast| = {r['diff']:.1e}")
+              f"C via Python {r['c_py']:7.2f} us, reference eom {r['eom']:8.1f} us "
+              f"(x{r['eom'] / r['c_loop']:.0f} C loop, x{r['eom'] / r['c_py']:.0f} via Python){btxt}; "
+              f"max |C - eom| / max |eom| = {r['diff']:.1e}")
         print(f"    output sample: C via Python {r['out_c']:7.2f} us, reference evaluate_outputs "
               f"{r['out_py']:9.1f} us (x{r['out_py'] / r['out_c']:.0f}); budget 5 us")
 

@@ -5,6 +5,8 @@ import json
 import numpy as np
 import pytest
 
+from rhs_helpers import rhs_function
+
 from flexfmu.cli import main
 
 
@@ -72,15 +74,17 @@ def test_linearize_writes_matrices(tmp_path, capsys):
 
 def test_interrupted_simulation_keeps_what_it_computed(monkeypatch):
     """Ctrl-C in the middle of a run: status -2 and the samples of the chunks before it."""
-    import flexfmu.simulate as sim      # first: importing dynamics.fast before dynamics.eom is circular
+    import flexfmu.simulate as sim
     from flexfmu.config import load_spacecraft
-    from flexfmu.dynamics import fast
     from flexfmu.dynamics.structure import build
     from flexfmu.simulate import simulate
 
     sc = load_spacecraft("sfu")
     model = build(sc)
-    real = fast.derivative
+    core = rhs_function(model)              # the Python driver, on the compiled right-hand side (fast)
+
+    def real(model_, t, *a, **k):
+        return core(t, *a, **k)
 
     def interrupting(model_, t, *a, **k):
         if t > 300.0:

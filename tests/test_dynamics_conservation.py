@@ -22,9 +22,10 @@ from scipy.linalg import eigh
 from flexfmu.config.model import (CentralBody, Distribution, Joint, Member, Modes, Options,
                                   Spacecraft)
 from flexfmu.dynamics.attitude import quat_to_dcm
-from flexfmu.dynamics.eom import Inputs, derivative, kinematics, mass_terms
+from flexfmu.dynamics.eom import Inputs, kinematics, mass_terms
 from flexfmu.dynamics.invariants import invariants
 from flexfmu.dynamics.structure import build
+from rhs_helpers import rhs_function
 
 U = Distribution.uniform
 
@@ -72,7 +73,8 @@ def lowest_frequency(model) -> float:
 
 def integrate(model, t_end, rtol=1e-11):
     u = Inputs.zero(model)
-    sol = solve_ivp(lambda t, y: derivative(model, t, y, u, 0.0, 0.0)[0], (0.0, t_end), initial_state(model),
+    f = rhs_function(model)
+    sol = solve_ivp(lambda t, y: f(t, y, u, 0.0, 0.0)[0], (0.0, t_end), initial_state(model),
                     method="DOP853", rtol=rtol, atol=1e-12, dense_output=True)
     assert sol.success, sol.message
     return sol

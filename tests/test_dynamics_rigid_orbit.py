@@ -31,10 +31,11 @@ from scipy.optimize import least_squares
 from flexfmu.config.model import (CentralBody, Distribution, Initial, Joint, Member, Modes, Options,
                                   OrbitSpec, Spacecraft)
 from flexfmu.dynamics.attitude import dcm_to_quat, euler_to_dcm, quat_to_dcm, rot_z
-from flexfmu.dynamics.eom import Inputs, derivative, kinematics
+from flexfmu.dynamics.eom import Inputs, kinematics
 from flexfmu.dynamics.invariants import invariants
 from flexfmu.dynamics.linear import linearize
 from flexfmu.dynamics.structure import build
+from rhs_helpers import rhs_function
 from flexfmu.simulate import simulate
 
 U = Distribution.uniform
@@ -191,7 +192,8 @@ def _jacobi_run():
     x0[lay.p] = 0.02 * np.array([1.0, -1.0, 1.0, 0.5, -1.0, 1.0])
     x0[lay.p_dot] = 0.01 * np.array([1.0, 1.0, -1.0, 1.0, 1.0, -1.0])
     u = Inputs.zero(model)
-    sol = solve_ivp(lambda t, y: derivative(model, t, y, u, thd, n2)[0], (0.0, 30.0), x0, method="DOP853",
+    f = rhs_function(model)
+    sol = solve_ivp(lambda t, y: f(t, y, u, thd, n2)[0], (0.0, 30.0), x0, method="DOP853",
                     rtol=1e-11, atol=1e-13, dense_output=True)
     assert sol.success
     return model, thd, n2, sol

@@ -3,6 +3,8 @@
     flexfmu simulate SPACECRAFT [--set NAME=VALUE ...] --stop-time SECONDS [--out DIR] [--overwrite]
     flexfmu describe SPACECRAFT [--set NAME=VALUE ...]
     flexfmu linearize SPACECRAFT [--set ...] [--out DIR]
+    flexfmu run SCENARIO [--set INSTANCE.PARAM=VALUE ...] [--out DIR] [--fmus DIR] [--stop-time SECONDS]
+    flexfmu batch FILE --out DIR [--workers N] [--dask ADDRESS|local] [--force]   (docs/batches.md)
 
 SPACECRAFT is a built-in name (``flexfmu describe --list``) or a TOML path.
 Exit codes: 0 success (warnings are printed and kept in the summary), 1 the run
@@ -104,27 +106,43 @@ def _write_json(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
+def _simulate_loads(args, sc, model) -> tuple:
+    """The spacecraft's [[loads]] and those of --loads FILE.csv (coordinates checked:
+    ConfigError naming the file and column)."""
+    from .loads import check_csv_coordinates, read_csv
+
+    loads = tuple(sc.loads)
+    if args.loads is not None:
+        extra = read_csv(args.loads)
+        check_csv_coordinates(extra, [c.name for c in model.layout.coordinates], str(args.loads))
+        loads += extra
+    return loads
+
+
 def cmd_simulate(args) -> int:
     from .config import load_spacecraft
     from .dynamics.outputs import output_specs
     from .dynamics.structure import build
     from .outdir import prepare_output
-    from .simulate import CsvWriter, SigintFlag, check_solver, check_times, simulate
+    from .simulate import CsvWriter, SigintFlag, check_solver, check_times, simulate, use_core
 
     # every argument checked before any work
     stop, dt = check_times(args.stop_time, args.interval, stop_name="--stop-time", interval_name="--interval")
     method = _method(args.method)
     check_solver(method, args.rtol, args.atol, method_name="--method", rtol_name="--rtol", atol_name="--atol")
+    engine = "c" if use_core(method, args.engine) else "python"       # --engine c without a core: refused here
     sc = load_spacecraft(args.spacecraft, overrides=_overrides(args.set))
     model = build(sc)
     orbit = sc.orbit.to_orbit()
+    loads = _simulate_loads(args, sc, model)
     names = [s.name for s in output_specs(model)]
     progress = Progress(stop)
     with prepare_output(args.out, kind="simulate", overwrite=args.overwrite) as out:
         csv_path, json_path = out.record("results.csv"), out.record("simulate.json")
         summary = {
             "spacecraft": sc.name, "verdict": "running", "status": None, "message": "started", "warnings": [],
-            "stop_time": stop, "output_interval": dt, "method": method, "rtol": args.rtol, "atol": args.atol,
+            "stop_time": stop, "output_interval": dt, "method": method, "engine": engine, "rtol": args.rtol,
+            "atol": args.atol, "loads": [ld.target for ld in loads],
             "files": ["results.csv", "simulate.json"],
         }
         _write_json(json_path, summary)
@@ -132,7 +150,8 @@ def cmd_simulate(args) -> int:
         try:
             with CsvWriter(csv_path, names) as writer, SigintFlag() as stop_flag:
                 res = simulate(model, orbit, stop, output_interval=dt, rtol=args.rtol, atol=args.atol,
-                               method=method, progress=progress, sink=writer.write, should_stop=stop_flag,
+                               method=method, engine=engine, progress=progress, sink=writer.write, loads=loads,
+                               should_stop=stop_flag,
                                warn=lambda text: progress.message(f"flexfmu: warning: {text}"))
         except BaseException as e:              # an error out of the run: the summary says so
             progress.finish()
@@ -205,7 +224,7 @@ def cmd_run(args) -> int:
     from .cosim.run import run_scenario
     from .cosim.scenario import load_scenario
 
-    sc = load_scenario(args.scenario)
+    sc = load_scenario(args.scenario, overrides=_overrides(args.set))
     progress = Progress()
     res = run_scenario(sc, args.out, fmu_dir=args.fmus, progress=progress, rebuild=args.rebuild,
                        stop_time=args.stop_time, plots=not args.no_plots, overwrite=args.overwrite)
@@ -240,7 +259,14 @@ def make_parser() -> argparse.ArgumentParser:
     sp.add_argument("--atol", type=float, default=1e-12,
                     help="absolute tolerance of the quaternion (rates x 1e-2, elastic coordinates x 1e2)")
     sp.add_argument("--method", default="DOP853",
-                    help="scipy ODE solver: DOP853 (default), RK45, RK23 (explicit), Radau, BDF, LSODA (stiff)")
+                    help="ODE solver: DOP853 (default; in the compiled core), or scipy's RK45, RK23 (explicit), "
+                         "Radau, BDF, LSODA (stiff) over the Python reference equations")
+    sp.add_argument("--engine", choices=("auto", "c", "python"), default="auto",
+                    help="auto (default): the compiled C core for DOP853 when it is available, else the Python "
+                         "reference equations with scipy's solver; c or python to insist")
+    sp.add_argument("--loads", default=None, metavar="FILE.csv",
+                    help="time-varying loads: header time,<target>... (torque_x, torque_y, torque_z [N m] or a "
+                         "coordinate such as B1.z1), piecewise linear between rows (docs/spacecraft-toml.md)")
     sp.set_defaults(func=cmd_simulate)
 
     dp = sub.add_parser("describe", help="coordinates and outputs of a spacecraft")
@@ -257,6 +283,10 @@ def make_parser() -> argparse.ArgumentParser:
 
     rp = sub.add_parser("run", help="co-simulate a scenario (FMUs + master), writes results, summary, plots")
     rp.add_argument("scenario", help="scenario TOML file (see docs/scenarios.md)")
+    rp.add_argument("--set", action="append", metavar="NAME=VALUE",
+                    help="override an FMU parameter (INSTANCE.PARAM), a spacecraft description override "
+                         "(INSTANCE.overrides.NAME) or an experiment setting (experiment.stop_time, "
+                         "experiment.step, ...); repeatable")
     rp.add_argument("--out", default="out", metavar="DIR")
     rp.add_argument("--fmus", default="fmus", metavar="DIR", help="where FMUs are found and missing ones built")
     rp.add_argument("--rebuild", action="store_true", help="rebuild the built-in FMUs first")
@@ -268,6 +298,7 @@ def make_parser() -> argparse.ArgumentParser:
     rp.set_defaults(func=cmd_run)
     __import__("flexfmu.fem.commands", fromlist=["add_modes_parser"]).add_modes_parser(sub)
     __import__("flexfmu.fmi.commands", fromlist=["register"]).register(sub)  # build, inspect, validate, fmu-env
+    __import__("flexfmu.batch.commands", fromlist=["register"]).register(sub)  # batch
     return ap
 
 

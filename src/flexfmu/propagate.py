@@ -203,6 +203,20 @@ class Propagator:
         self.tumble_limit = None if limit is None else lim
         self.tumble_axes = tuple(axes) if limit is not None else ()
 
+    def set_input_rates(self, t0: float, torque_rate=None, Q_rate=None) -> None:
+        """Inputs affine in time over the next calls: each call's held torque and Q plus
+        ``torque_rate`` (3, N m/s) and ``Q_rate`` (n, N/s or N m/s) times (t - ``t0``) [s]
+        (piecewise-linear loads, the calls cut at their corners).  Both None: held again."""
+        if torque_rate is None and Q_rate is None:
+            rc = self._lib.fp_set_input_rates(self._p, 0.0, None, None)
+        else:
+            tr = _f64("torque_rate", np.zeros(3) if torque_rate is None else torque_rate, 3)
+            qr = _f64("Q_rate", np.zeros(self.core.n) if Q_rate is None else Q_rate, self.core.n)
+            rc = self._lib.fp_set_input_rates(self._p, _scalar("t0", t0), tr.ctypes.data,
+                                              qr.ctypes.data if self.core.n else None)
+        if rc != native.FP_OK:
+            self._fail("set_input_rates")
+
     def set_limits(self, h_max: float = math.inf, h_min: float = 0.0, max_steps: int = 0) -> None:
         """Largest and smallest step [s], step attempts per call (0: no limit)."""
         if self._lib.fp_set_limits(self._p, float(h_max), float(h_min), int(max_steps)) != native.FP_OK:
@@ -359,7 +373,7 @@ def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
                     should_stop: Optional[Callable[[], bool]] = None,
                     warn: Optional[Callable[[str], None]] = None,
                     tumble_limit: Optional[float] = None, chunks: int = CHUNKS,
-                    restart: bool = True, convention: str = "simulate") -> SimulationResult:
+                    restart: bool = True, convention: str = "simulate", loads=()) -> SimulationResult:
     """:func:`flexfmu.simulate.simulate` (method DOP853) with the integration in C.
 
     Integrates from 0 to ``stop_time`` [s] in ``chunks`` C calls; samples every output on
@@ -374,12 +388,18 @@ def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
     both then take the same steps and agree to round-off, far below the tolerance; False
     carries the step size over (a few steps fewer, results equal to the tolerance).
     ``convention`` at the deployment breakpoints: see :class:`Propagator`.
+    ``loads`` (:class:`flexfmu.loads.Load`) are added to ``inputs``: the chunks also end at
+    every load break (a table's times, a step, a pulse's ends), so each load is affine on a
+    chunk: each C call holds its value at the chunk's start, plus its slope times the time
+    since (:meth:`Propagator.set_input_rates`, only when a load is piecewise linear); a
+    sample at a break time is taken after the break, as in simulate.
     Raises ValueError on bad times or tolerances, before any work."""
     stop_time, dt = check_times(stop_time, output_interval)
     _, rtol, notes = check_solver("DOP853", rtol, atol)
     if not (isinstance(chunks, int) and chunks >= 1):
         raise ValueError(f"chunks must be an integer >= 1, got {chunks!r}")
     u = inputs if inputs is not None else Inputs.zero(model)
+    sched = _load_schedule(model, loads, u)
     x = initial_state(model, orbit) if x0 is None else np.array(x0, float)
     if x.shape != (model.layout.size,):
         raise ValueError(f"x0 must have {model.layout.size} components (layout {model.layout.names}), "
@@ -400,7 +420,8 @@ def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
         note(hint)
     Y = np.empty((t_out.size, prop.n_outputs))
     X = np.empty((t_out.size, prop.size))
-    edges = chunk_edges([b for b, _ in prop.breakpoints], stop_time, chunks)
+    load_breaks = set(sched.breaks(stop_time)) if sched is not None else set()
+    edges = chunk_edges([b for b, _ in prop.breakpoints] + sorted(load_breaks), stop_time, chunks)
     status, message, t_reached, done, n_rhs, failures = 0, "completed", 0.0, 0, 0, 0
     wall0 = _time.perf_counter()
     try:
@@ -412,8 +433,11 @@ def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
             last = i == len(edges) - 2
             if restart:
                 prop.reset_step()
-            k1 = int(np.searchsorted(t_out, b, side="right"))
-            r = prop.advance(x, a, b, u, sample_times=t_out[done:k1], out=Y[done:k1], states_out=X[done:k1],
+            # a sample at a load break belongs to the next chunk: after the break, as in simulate
+            k1 = int(np.searchsorted(t_out, b, side="left" if b in load_breaks else "right"))
+            if sched is not None and not sched.piecewise_constant:
+                prop.set_input_rates(a, *sched.rates_on(a, b))
+            r = prop.advance(x, a, b, u if sched is None else sched.inputs_on(a, b), sample_times=t_out[done:k1], out=Y[done:k1], states_out=X[done:k1],
                              end_jump=not last)           # simulate keeps the state before a jump at stop_time
             n_rhs += r.stats.nfev + r.stats.output_evals
             failures += r.stats.rhs_failures
@@ -443,6 +467,15 @@ def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
         message = f"completed with {len(warnings_)} warning{'s' if len(warnings_) > 1 else ''}"
     return SimulationResult(t_out[:done].copy(), Y[:done], prop.names, prop.units, X[:done], status, message,
                             _time.perf_counter() - wall0, n_rhs, warnings_, t_reached, t_out.size)
+
+
+def _load_schedule(model: SystemModel, loads, u: Inputs):
+    """The Schedule of ``loads`` over ``u`` (None without loads)."""
+    if not loads:
+        return None
+    from .loads import schedule
+
+    return schedule(model, loads, u)
 
 
 def _rhs_cost(core: native.Core, x: np.ndarray) -> float:

@@ -444,7 +444,7 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
              sink: Optional[Callable[[np.ndarray, np.ndarray], None]] = None,
              should_stop: Optional[Callable[[], bool]] = None,
              warn: Optional[Callable[[str], None]] = None,
-             flush_every: float = 0.5, engine: str = "auto") -> SimulationResult:
+             flush_every: float = 0.5, engine: str = "auto", loads=()) -> SimulationResult:
     """Integrate from 0 to ``stop_time`` [s] and sample the outputs every
     ``output_interval`` [s] (default stop_time / 500), always including
     ``stop_time`` (a shorter last interval).
@@ -453,7 +453,11 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
     (:func:`flexfmu.propagate.simulate_native`: DOP853 in C, one call per
     chunk of 1/50 of the run), ``"python"`` steps scipy's solver over the
     reference equations; ``"auto"`` (default) takes C for DOP853 when the core
-    is available (:func:`flexfmu.native.available`), else Python.  The two
+    is available (:func:`flexfmu.native.available`), else Python.  ``loads``
+    (:class:`flexfmu.loads.Load` descriptions) add time-varying torques and
+    generalized forces to ``inputs``: both engines restart the integration at every
+    load break time and evaluate the loads at every right-hand side and sample
+    (the C core as value + slope x time on each segment).  The two
     take the same steps and agree to round-off amplified by the step control
     (measured 5e-10 of the peak, tests/native/test_propagate.py).
 
@@ -467,13 +471,14 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
     """
     if engine not in ("auto", "c", "python"):
         raise ValueError(f"engine must be 'auto', 'c' or 'python', got {engine!r}")
+    sched = _schedule(model, loads, inputs)
     if use_core(method, engine):
         # imported here: propagate builds on this module's checks and result type
         from .propagate import simulate_native
 
         return simulate_native(model, orbit, stop_time, output_interval=output_interval, rtol=rtol, atol=atol,
                                inputs=inputs, x0=x0, progress=progress, sink=sink, should_stop=should_stop,
-                               warn=warn)
+                               warn=warn, loads=sched.loads if sched is not None else ())
     stop_time, dt = check_times(stop_time, output_interval)
     solver_cls, rtol, notes = check_solver(method, rtol, atol)
     u = inputs if inputs is not None else Inputs.zero(model)
@@ -502,6 +507,13 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
     rhs_failures: list[str] = []
     nan = np.full(x.size, np.nan)
 
+    seg = [0.0, 0.0]                     # the current segment [a, b]: a load break at b is left out
+
+    def inputs_at(t):
+        if sched is None:
+            return u
+        return sched.inputs_at(t, left=t > 0.5 * (seg[0] + seg[1]))
+
     def rhs(t, y):
         counter[0] += 1
         # a trial stage of an oversized step can overflow: NaN makes the solver reject the step and
@@ -510,13 +522,13 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
             return nan
         _, thd, _, _, n2 = orbit_at(t)
         try:
-            return derivative(model, t, y, u, thd, n2)[0]
+            return derivative(model, t, y, inputs_at(t), thd, n2)[0]
         except (np.linalg.LinAlgError, ZeroDivisionError, FloatingPointError) as e:
             rhs_failures.append(f"{type(e).__name__} at t = {t:.6g} s: {e}")
             return nan
 
-    sampler = _Sampler(t_out, model, orbit, u, sink, flush_every)
-    fine, jumps = _segments(model, stop_time)
+    sampler = _Sampler(t_out, model, orbit, u if sched is None else sched.inputs_at, sink, flush_every)
+    fine, jumps = _segments(model, stop_time, sched.breaks(stop_time) if sched is not None else ())
     status, message = 0, "completed"
     t_reached = 0.0
     wall0 = _time.perf_counter()
@@ -528,6 +540,7 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
                     eps = 1e-9 * max(1.0, abs(a))
                     x = velocity_jump(model, a, x, lengths_at(model, a - eps), lengths_at(model, a + eps))
                 sampler.at_start(a, x)
+                seg[:] = a, b
                 solver = solver_cls(rhs, a, x, b, rtol=rtol, atol=atol_v)
                 while solver.status == "running":
                     if should_stop is not None and should_stop():
@@ -581,14 +594,24 @@ def use_core(method: str, engine: str = "auto") -> bool:
     return dop and native.available()
 
 
-def _segments(model: SystemModel, stop_time: float) -> tuple[list, set]:
+def _schedule(model: SystemModel, loads, inputs: Optional[Inputs]):
+    """The :class:`flexfmu.loads.Schedule` of ``loads`` over ``inputs``, None without loads."""
+    if not loads:
+        return None
+    from .loads import schedule
+
+    return schedule(model, loads, inputs)
+
+
+def _segments(model: SystemModel, stop_time: float, extra=()) -> tuple[list, set]:
     """(edges, jumps): the solver restarts at every edge; ``jumps`` the edges where the
-    deploying velocities jump.  Segments end at the deployment breakpoints; long ones
+    deploying velocities jump.  Segments end at the deployment breakpoints and at the
+    ``extra`` times [s] (load breaks); long ones
     are cut into 50 pieces per run (kept from the earlier driver: the step sequences,
     hence the results, are unchanged)."""
     bps = deployment_breakpoints(model, stop_time)
     chunk = stop_time / 50.0
-    edges = sorted({0.0, stop_time, *[b for b, _ in bps]})
+    edges = sorted({0.0, stop_time, *[b for b, _ in bps], *[t for t in extra if 0.0 < t < stop_time]})
     fine = [edges[0]]
     for a, b in zip(edges[:-1], edges[1:]):
         k = max(1, int(np.ceil((b - a) / chunk - 1e-9)))
@@ -603,7 +626,10 @@ class _Sampler:
     ``flush_every`` s of wall time."""
 
     def __init__(self, t_out, model, orbit, u, sink, flush_every):
-        self.t_out, self.model, self.orbit_at, self.u = t_out, model, orbit.state_scalar, u
+        # u: the inputs, or a callable inputs(t) (time-varying loads; right-continuous, as the
+        # sample at a break time is the state after it)
+        self.t_out, self.model, self.orbit_at = t_out, model, orbit.state_scalar
+        self.u = u if callable(u) else (lambda t, _u=u: _u)
         self.sink, self.flush_every = sink, flush_every
         specs = output_specs(model)
         self.names, self.units = [s.name for s in specs], [s.unit for s in specs]
@@ -649,7 +675,7 @@ class _Sampler:
         Y = np.empty((ts.size, len(self.names)))
         for i, (ti, xi) in enumerate(zip(ts, xs)):
             _, thd, _, _, n2 = self.orbit_at(ti)
-            Y[i] = evaluate_outputs(self.model, ti, xi, self.u, thd, n2)
+            Y[i] = evaluate_outputs(self.model, ti, xi, self.u(ti), thd, n2)
         self.out_t.append(ts); self.out_y.append(Y); self.out_x.append(xs)
         if self.sink is not None:
             self.sink(ts, Y)
@@ -677,5 +703,7 @@ def _report_python_warnings(caught, note) -> None:
 
 
 def run(spacecraft: Spacecraft, stop_time: float, **kw) -> SimulationResult:
-    """Build and simulate a spacecraft description on its own orbit."""
+    """Build and simulate a spacecraft description on its own orbit, with its ``loads``
+    (unless ``loads=`` is given)."""
+    kw.setdefault("loads", spacecraft.loads)
     return simulate(build(spacecraft), spacecraft.orbit.to_orbit(), stop_time, **kw)

@@ -75,6 +75,8 @@ REFUSED = [
      ["--method 'Euler' is not one of", "DOP853", "Radau", "LSODA"]),
     ("unknown-spacecraft", ["nosuch", "--stop-time", "10"], ["nosuch", "sfu", "pmc"]),
     ("set-without-value", [*SFU10[1:], "--set", "pitch"], ["--set 'pitch': expected NAME=VALUE"]),
+    ("engine-c-with-radau", [*SFU10[1:], "--method", "Radau", "--engine", "c"],
+     ["engine 'c' integrates with DOP853 only", "Radau"]),
 ]
 
 
@@ -224,8 +226,8 @@ def test_a_solver_failure_is_reported_with_the_partial_results(tmp_path, capsys,
             raise np.linalg.LinAlgError("Array must not contain infs or NaNs.")
         return real(model, t, *a, **k)
 
-    monkeypatch.setattr(sim, "derivative", failing)
-    assert main([*SFU10, "--interval", "1", "--out", str(tmp_path)]) == 1
+    monkeypatch.setattr(sim, "derivative", failing)               # the Python driver's equations
+    assert main([*SFU10, "--interval", "1", "--engine", "python", "--out", str(tmp_path)]) == 1
     io = capsys.readouterr()
     s = _summary(tmp_path)
     assert s["verdict"] == "failed" and s["status"] == -1
@@ -249,8 +251,8 @@ def test_a_python_warning_in_the_equations_is_reported(tmp_path, capsys, monkeyp
             warnings.warn("overflow encountered in multiply", RuntimeWarning)
         return real(model, t, *a, **k)
 
-    monkeypatch.setattr(sim, "derivative", warning)
-    assert main([*SFU10, "--interval", "5", "--out", str(tmp_path)]) == 0
+    monkeypatch.setattr(sim, "derivative", warning)               # the Python driver's equations
+    assert main([*SFU10, "--interval", "5", "--engine", "python", "--out", str(tmp_path)]) == 0
     s = _summary(tmp_path)
     assert s["message"] == "completed with 1 warning"
     assert s["warnings"] == ["RuntimeWarning during the integration: overflow encountered in multiply"]
@@ -394,7 +396,9 @@ def test_ctrl_c_keeps_the_results_and_exits_130(tmp_path):
 def test_ctrl_c_after_the_stiffness_warning(tmp_path):
     """The hint comes before the first step; Ctrl-C then ends the run cleanly."""
     out = tmp_path / "o"
-    p = _cli("simulate", "pmc", "--set", STIFF, "--stop-time", "100", "--interval", "10", "--out", str(out))
+    # the Python driver: the compiled core is fast enough that the hint (a run over ~60 s) does not fire
+    p = _cli("simulate", "pmc", "--set", STIFF, "--stop-time", "100", "--interval", "10", "--engine", "python",
+             "--out", str(out))
     lines = []
     for line in p.stderr:
         lines.append(line)

@@ -8,6 +8,7 @@ import sys
 import textwrap
 import zipfile
 
+import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
@@ -120,13 +121,13 @@ HIDE_FLEXFMU = textwrap.dedent("""
 
 
 def test_fmu_carries_flexfmu_and_runs_without_it(fmus, tmp_path):
-    """In a fresh process where the installed flexfmu and numba are hidden, the FMU runs on its own copy."""
+    """In a fresh process where the installed flexfmu is hidden, the FMU runs on its own copy."""
     with zipfile.ZipFile(fmus["sfu"]) as z:
         names = z.namelist()
         manifest = json.loads(z.read("resources/flexfmu_manifest.json"))
     assert "resources/flexfmu/dynamics/eom.py" in names and "resources/spacecraft.toml" in names
     assert all(f"resources/flexfmu/{k}" in names for k in manifest)
-    script = HIDE_FLEXFMU + 'sys.modules["numba"] = None                     # numpy + scipy only\n' + textwrap.dedent(f"""
+    script = HIDE_FLEXFMU + textwrap.dedent(f"""
         from fmpy import simulate_fmu
         r = simulate_fmu({str(fmus["sfu"])!r}, stop_time=3.0, step_size=1.0, output_interval=1.0,
                          start_values={{"pitch0": 0.01}}, output=["pitch"])
@@ -134,47 +135,77 @@ def test_fmu_carries_flexfmu_and_runs_without_it(fmus, tmp_path):
         print("FLEXFMU", flexfmu.__file__)
         print("PITCH", r["pitch"][-1])
     """)
-    env = dict(os.environ, FLEXFMU_NUMBA="0")
-    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, env=env,
-                       cwd=tmp_path)
+    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]
     lines = dict(line.split(" ", 1) for line in p.stdout.splitlines() if line.startswith(("FLEXFMU", "PITCH")))
     assert "/resources/flexfmu/" in lines["FLEXFMU"]
     assert abs(float(lines["PITCH"]) - 0.01) < 1e-4
 
 
-def test_embedded_copy_compiles_its_numba_kernels_once_per_content(fmus, tmp_path):
-    """Importers extract an FMU into a new directory on every run; the compiled kernels of
-    its flexfmu copy are cached by content (a user cache directory), so the second run in a
-    new process and a new extraction directory loads them instead of compiling again."""
-    pytest.importorskip("numba")
-    script = HIDE_FLEXFMU + textwrap.dedent(f"""
-        from fmpy import simulate_fmu
-        r = simulate_fmu({str(fmus["sfu"])!r}, stop_time=2.0, step_size=1.0, output_interval=1.0,
-                         start_values={{"pitch0": 0.01}}, output=["pitch"])
-        import flexfmu.dynamics.jit as jit
-        print("FLEXFMU", flexfmu.__file__ if (flexfmu := sys.modules["flexfmu"]) else "")
-        print("JIT", jit.AVAILABLE)
-        print("PITCH", repr(float(r["pitch"][-1])))
-    """)
-    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path / "cache"))
-    env.pop("FLEXFMU_NUMBA", None)
-    env.pop("NUMBA_CACHE_DIR", None)
+def test_fmu_carries_the_compiled_core(fmus, tmp_path):
+    """The embedded copy has the C sources, the binding and the library built from exactly those
+    sources (its recorded hash is the sources' hash), listed in the manifest."""
+    import ctypes
 
-    def run():
-        p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env,
-                           cwd=tmp_path)
-        assert p.returncode == 0, p.stderr[-3000:]
-        return dict(line.split(" ", 1) for line in p.stdout.splitlines() if line.startswith(("FLEXFMU", "JIT", "PITCH")))
+    from flexfmu.native import build as native_build
 
-    def cache_files():
-        return {f: f.stat().st_mtime_ns for f in (tmp_path / "cache").rglob("*") if f.is_file()}
+    lib = f"native/_lib/{native_build.library_filename()}"          # manifest keys: relative to flexfmu/
+    with zipfile.ZipFile(fmus["sfu"]) as z:
+        manifest = json.loads(z.read("resources/flexfmu_manifest.json"))
+        data = z.read(f"resources/flexfmu/{lib}")
+    assert lib in manifest and "propagate.py" in manifest and "native/block.py" in manifest
+    assert {f"native/c/{f}" for f in native_build.SOURCES + native_build.HEADERS} <= set(manifest)
+    assert not any(k.startswith("native/c/fmi2/") for k in manifest)     # the native FMU's wrapper
+    path = tmp_path / "fmu-lib.so"
+    path.write_bytes(data)
+    handle = ctypes.CDLL(str(path))
+    handle.fc_source_hash.restype = ctypes.c_char_p
+    assert handle.fc_source_hash().decode() == native_build.source_hash()
 
-    first = run()
-    assert "/resources/flexfmu/" in first["FLEXFMU"] and first["JIT"] == "True"
-    files = cache_files()
-    assert any(f.suffix == ".nbc" for f in files) and all("flexfmu/numba" in f.as_posix() for f in files)
-    second = run()
-    assert second["FLEXFMU"] != first["FLEXFMU"]          # another extraction directory
-    assert cache_files() == files                          # nothing compiled or written again
-    assert second["PITCH"] == first["PITCH"]
+
+# a fresh process running the SFU FMU from its own copy: the slave's log and a few outputs
+ENGINE_SCRIPT = HIDE_FLEXFMU + textwrap.dedent("""
+    import json
+    from fmpy import simulate_fmu
+    log = []
+    r = simulate_fmu(FMU, stop_time=30.0, step_size=1.0, output_interval=1.0,
+                     start_values={"pitch0": 0.01, "B1.tip0": 0.01}, output=["pitch", "B1.tip", "alpha_x"],
+                     debug_logging=True, logger=lambda env, inst, status, cat, msg: log.append([status, msg.decode()]))
+    import flexfmu
+    print("RESULT", json.dumps({"flexfmu": flexfmu.__file__, "log": log,
+                                "y": {k: r[k].tolist() for k in ("pitch", "B1.tip", "alpha_x")}}))
+""")
+
+
+def _run_engine(fmu, tmp_path, **env):
+    e = dict(os.environ, XDG_CACHE_HOME=str(tmp_path / "cache"), CC="/nonexistent/cc")
+    e.pop("FLEXFMU_NATIVE", None)
+    e.update(env)
+    p = subprocess.run([sys.executable, "-c", f"FMU = {str(fmu)!r}\n" + ENGINE_SCRIPT], capture_output=True,
+                       text=True, timeout=300, env=e, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    line = [x for x in p.stdout.splitlines() if x.startswith("RESULT ")][-1]
+    return json.loads(line[len("RESULT "):])
+
+
+def test_embedded_copy_runs_on_its_library_and_falls_back_to_python(fmus, tmp_path):
+    """From its own copy, with no compiler (CC points nowhere) and an empty user cache, the
+    slave logs that it runs on the compiled core loaded from the FMU's extraction directory and
+    compiles nothing; with FLEXFMU_NATIVE=0 it logs a warning, runs the Python equations and
+    gives the same outputs to the tolerance of the comparison against flexfmu simulate."""
+    c = _run_engine(fmus["sfu"], tmp_path)
+    pkg = os.path.dirname(c["flexfmu"])
+    assert "/resources/flexfmu" in pkg
+    on_core = [m for s, m in c["log"] if "dynamics on the compiled core" in m]
+    assert len(on_core) == 1 and os.path.join(pkg, "native", "_lib") in on_core[0], c["log"]
+    assert not any(s >= 1 for s, _ in c["log"]), c["log"]           # no warning or worse
+    assert not (tmp_path / "cache").exists()                            # nothing compiled into the cache
+
+    py = _run_engine(fmus["sfu"], tmp_path, FLEXFMU_NATIVE="0")
+    warned = [m for s, m in py["log"] if s == 1 and "Python equations" in m]
+    assert len(warned) == 1 and "FLEXFMU_NATIVE=0" in warned[0], py["log"]
+    assert not any("compiled core (flexfmu.native" in m for _, m in py["log"])
+    for name in ("pitch", "B1.tip", "alpha_x"):
+        a, b = np.array(c["y"][name]), np.array(py["y"][name])
+        assert a.shape == b.shape == (31,)
+        assert np.max(np.abs(a - b)) <= 1e-6 * np.max(np.abs(b)), name       # REL of test_fmi_spacecraft

@@ -64,7 +64,7 @@ DEFAULT_ORBIT_PERIOD = 5400.0
 # allowed keys of every table (order = order in messages and docs)
 
 TOP_KEYS = ("name", "description", "orientation", "central", "members", "wheels", "points",
-            "orbit", "initial", "options", "system_modes")
+            "orbit", "initial", "options", "system_modes", "loads")
 SYSTEM_MODES_KEYS = ("stage", "count", "damping_ratio", "element_length", "axes", "initial_modes")
 CENTRAL_KEYS = ("mass", "inertia", "cm", "beam")
 BEAM_KEYS = ("length", "mass_per_length", "EI_y", "EI_z", "modes", "damping_ratio",
@@ -941,6 +941,34 @@ def _tree_problems(ctx: _Ctx, members: list, points: list, wheels: list,
             ctx.add(f"{p_labels[i]}.member", f"member {mem!r} does not exist")
 
 
+def _loads(ctx: _Ctx, raw: list) -> list:
+    """The [[loads]] tables as flexfmu.loads.Load (problems under 'loads[i]'); bad ones left out."""
+    from ..loads.table import from_mapping
+
+    out = []
+    for i, d in enumerate(raw):
+        try:
+            out.append(from_mapping(d, f"loads[{i}]"))
+        except ConfigError as e:
+            ctx.problems.extend(e.problems)
+    return out
+
+
+def _load_coordinates(ctx: _Ctx, spacecraft: Spacecraft) -> None:
+    """Unknown coordinates of the loads (key 'loads[i].coordinate', with a did-you-mean): the
+    coordinate names come from the built model, so it is built only when a load names one."""
+    if not any(ld.coordinate is not None for ld in spacecraft.loads):
+        return
+    from ..dynamics.structure import build
+    from ..loads.table import check_coordinates
+
+    names = [c.name for c in build(spacecraft).layout.coordinates]
+    try:
+        check_coordinates(spacecraft.loads, names)
+    except ConfigError as e:
+        ctx.problems.extend(e.problems)
+
+
 _INDEXED = re.compile(r"^(members|wheels|points)\[(\d+)\]")
 
 
@@ -983,6 +1011,7 @@ def _build_spacecraft(raw: Any, file: str, overrides: Optional[Mapping[str, Any]
         orbit = top.get("orbit", _orbit)
     else:
         orbit = OrbitSpec(period=DEFAULT_ORBIT_PERIOD, body_radius=R_EARTH)
+    loads = _loads(ctx, _array_of_tables(ctx, top, "loads"))
     initial = top.get("initial", _initial, Initial())
     options = top.get("options", _options(top.has("system_modes")), Options(stiffening=not top.has("system_modes")))
 
@@ -996,7 +1025,8 @@ def _build_spacecraft(raw: Any, file: str, overrides: Optional[Mapping[str, Any]
             spacecraft = Spacecraft(name=name, central=central, members=tuple(members), wheels=tuple(wheels),
                                     points=tuple(points), orbit=orbit, initial=initial, options=options,
                                     orientation=orientation, description=description,
-                                    system_modes=system_modes)
+                                    system_modes=system_modes, loads=tuple(loads))
+            _load_coordinates(ctx, spacecraft)
         except ConfigError as e:
             labels = {"members": m_labels, "wheels": w_labels, "points": p_labels}
 

@@ -653,6 +653,8 @@ class Spacecraft:
     (identity) or ``out-of-plane`` (the structure rolled 90 deg about the local
     horizontal, so the structure's local-vertical axis lies along the orbit
     normal); libration angles are measured from that nominal attitude.
+    ``loads``: time-varying torques on the central body and generalized forces
+    (:class:`flexfmu.loads.Load`), applied by ``flexfmu simulate``.
     """
 
     name: str
@@ -666,9 +668,15 @@ class Spacecraft:
     orientation: str = "in-plane"
     description: str = ""
     system_modes: Optional[SystemModes] = None
+    loads: tuple = ()
 
     def __post_init__(self):
         c = Collector()
+        from ..loads.table import Load      # here: flexfmu.loads imports the dynamics, which import this module
+
+        object.__setattr__(self, "loads", tuple(self.loads))
+        for i, ld in enumerate(self.loads):
+            c.check(isinstance(ld, Load), f"loads[{i}]", f"must be a flexfmu.loads.Load, got {type(ld).__name__}")
         c.check(self.orientation in ORIENTATIONS, "orientation",
                 f"must be one of {ORIENTATIONS}, got {self.orientation!r}")
         if self.system_modes is None:

@@ -15,8 +15,11 @@ position relative to the system centre of mass r_c:
 momentum flux of material entering or leaving a deploying member's root.)
 The mass matrix [[J, M_wp], [M_wp^T, M_pp]] is symmetric positive definite.
 
-Everything here is a pure function of SI arrays; the hot path is
-:func:`derivative`.
+Everything here is a pure function of SI arrays, written to be read: it is the
+reference and the test oracle of the compiled core (:mod:`flexfmu.native`, which the
+integrators use; tests/native compares the two to 1e-12).  :func:`derivative` is
+the integrators' entry point of this Python path (the fallback when the core is
+not available).
 """
 from __future__ import annotations
 
@@ -209,8 +212,8 @@ def mass_terms(model: SystemModel, kin: Kinematics) -> MassTerms:
 def evaluate(model: SystemModel, t: float, x: np.ndarray, inputs: Inputs,
              theta_dot: float, n2: float, lengths: Optional[tuple] = None):
     """Reference (per-point, readable) evaluation: state derivative dx/dt,
-    omega_dot [rad/s^2] and the intermediate quantities.  :func:`derivative`
-    is the fast equivalent used by integrators (a test keeps them equal).
+    omega_dot [rad/s^2] and the intermediate quantities (:func:`derivative`
+    returns the first two only).
 
     ``theta_dot`` [rad/s] is the orbital rate of O, ``n2`` = mu / R^3 [1/s^2]
     (ignored when gravity is off).  Returns (x_dot, omega_dot, extras) where
@@ -291,5 +294,9 @@ def evaluate(model: SystemModel, t: float, x: np.ndarray, inputs: Inputs,
     return xdot, wdot, (kin, mt, A_c, oB, xO)
 
 
-# the integrators' entry point: same equations, arranged for speed
-from .fast import derivative  # noqa: E402
+def derivative(model: SystemModel, t: float, x: np.ndarray, inputs: Inputs, theta_dot: float, n2: float,
+               lengths: Optional[tuple] = None) -> tuple[np.ndarray, np.ndarray]:
+    """(dx/dt, omega_dot [rad/s^2]) of :func:`evaluate`: the right-hand side of the Python
+    path (``flexfmu.native.Core.derivative`` is the compiled one, same arguments)."""
+    xdot, wdot, _ = evaluate(model, t, x, inputs, theta_dot, n2, lengths)
+    return xdot, wdot

@@ -5,9 +5,11 @@ State (Euler-angle form, for control design):
 inputs u = [torque (3, B, N m), Q (n), wheel motor torques]; outputs y = x_e.
 
 A and B are central-difference Jacobians of the nonlinear map
-x_e -> x_e' (built from :func:`flexfmu.dynamics.eom.derivative` through the
-Euler-angle kinematics), verified against the nonlinear model's
-small-amplitude response in the tests.  The default operating point is the
+x_e -> x_e' (the right-hand side through the Euler-angle kinematics: the
+compiled core's, ``flexfmu.native.Core.derivative``, when it is available,
+else the reference :func:`flexfmu.dynamics.eom.evaluate`; the two agree to
+1e-12), verified against the nonlinear model's small-amplitude response in
+the tests.  The default operating point is the
 gravity-gradient equilibrium found by a Newton solve from zero libration.
 Valid for circular orbits (time-invariant); deploying members are frozen at
 their length at ``t``.
@@ -53,11 +55,31 @@ class LinearModel:
                  output_names=np.array(self.output_names))
 
 
-class EulerForm:
-    """The nonlinear equations in Euler-angle state x_e at fixed time t."""
+def _core_or_none(model: SystemModel, engine: str):
+    """The compiled core of ``model`` for engine "auto" (when available) or "c" (required);
+    None for "python" or when "auto" finds no core."""
+    if engine not in ("auto", "c", "python"):
+        raise ValueError(f"engine must be 'auto', 'c' or 'python', got {engine!r}")
+    if engine == "python":
+        return None
+    from .. import native
 
-    def __init__(self, model: SystemModel, theta_dot: float, theta_ddot: float, n2: float, t: float = 0.0):
+    if engine == "auto" and not native.available():
+        return None
+    return native.Core(model)              # engine "c" without a core: NativeUnavailable says why
+
+
+class EulerForm:
+    """The nonlinear equations in Euler-angle state x_e at fixed time t.
+
+    ``engine`` "auto" (default: the compiled core when available, else the reference
+    equations), "c" or "python" (:func:`flexfmu.dynamics.eom.evaluate`)."""
+
+    def __init__(self, model: SystemModel, theta_dot: float, theta_ddot: float, n2: float, t: float = 0.0,
+                 engine: str = "auto"):
         self.model = model
+        self.core = _core_or_none(model, engine)
+        self.engine = "python" if self.core is None else "c"
         self.thd, self.thdd, self.n2, self.t = theta_dot, theta_ddot, n2, t
         self.lengths = None
         if model.deploying:
@@ -80,7 +102,11 @@ class EulerForm:
         ang, rates = xe[0:3], xe[3 + n:6 + n]
         x = self.to_state(xe)
         inp = Inputs(u[0:3], u[3:3 + n], u[3 + n:3 + n + nw])
-        xdot, wdot, (_, _, _, _, xO) = evaluate(self.model, self.t, x, inp, self.thd, self.n2, self.lengths)
+        if self.core is not None:
+            xdot, wdot = self.core.derivative(self.t, x, inp, self.thd, self.n2, self.lengths)
+            xO = _orbit_normal(x[0:4])
+        else:
+            xdot, wdot, (_, _, _, _, xO) = evaluate(self.model, self.t, x, inp, self.thd, self.n2, self.lengths)
         w_BO = x[4:7] - self.thd * xO
         wdot_BO = wdot + self.thd * np.cross(w_BO, xO) - self.thdd * xO
         E = euler_rate_matrix(ang[1], ang[2])
@@ -88,6 +114,13 @@ class EulerForm:
         acc = np.linalg.solve(E, wdot_BO - Ed @ rates)
         lay = self.model.layout
         return np.concatenate([rates, xe[6 + n:6 + 2 * n], acc, xdot[lay.p_dot], xdot[lay.wheels]])
+
+
+def _orbit_normal(q: np.ndarray) -> np.ndarray:
+    """x_O (the orbit normal) in B from the quaternion q_OB (normalized here): row 0 of C_OB,
+    as :func:`flexfmu.dynamics.eom.evaluate` computes it."""
+    q0, q1, q2, q3 = q / np.sqrt(q @ q)
+    return np.array([1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)])
 
 
 def state_names(model: SystemModel) -> list[str]:
@@ -194,10 +227,11 @@ def jacobians(form: EulerForm, xe: np.ndarray, u: np.ndarray, rel_step: float = 
 
 
 def linearize(model: SystemModel, orbit, t: float = 0.0, xe: Optional[np.ndarray] = None,
-              u: Optional[np.ndarray] = None, find_equilibrium: bool = True) -> LinearModel:
-    """Linear model about ``xe`` (default: the gravity-gradient equilibrium)."""
+              u: Optional[np.ndarray] = None, find_equilibrium: bool = True, engine: str = "auto") -> LinearModel:
+    """Linear model about ``xe`` (default: the gravity-gradient equilibrium); ``engine``
+    the right-hand side used (see :class:`EulerForm`)."""
     _, thd, thdd, _, n2 = orbit.state_scalar(t)
-    form = EulerForm(model, thd, thdd, n2, t)
+    form = EulerForm(model, thd, thdd, n2, t, engine=engine)
     n, nw = form.n, form.nw
     u = np.zeros(3 + n + nw) if u is None else np.asarray(u, float)
     if xe is None:

@@ -10,8 +10,11 @@ Steps per FMU:
    binary finds the class with the regex ``^class (\\w+)\\(\\s*Fmi2Slave\\s*\\)\\s*:``
    and imports the module by name, so distinct names let different FMUs share
    one Python process), ``spacecraft.toml`` and a copy of the ``flexfmu``
-   package (the FMU runs with numpy + scipy only), and ``flexfmu_build.json``
-   (the sources' fingerprint: ``flexfmu run`` rebuilds FMUs of other sources);
+   package (the FMU runs with numpy + scipy only) with the compiled core: its C
+   sources and the shared library ``native/_lib/libflexcore.so`` built here for
+   this platform (libc and libm only, loaded with ctypes: the FMU never compiles),
+   and ``flexfmu_build.json`` (the sources' fingerprint: ``flexfmu run`` rebuilds
+   FMUs of other sources);
 2. ``pythonfmu.builder.FmuBuilder.build_FMU`` (zip, binaries, resources), then
    the status shim (:mod:`flexfmu.fmi.shim`) as the linux64 library, so that a
    logged fmi2Error or fmi2Discard is the status the call returns;
@@ -78,9 +81,20 @@ UNITS = {
     "1/(N.m)2": ({"kg": -2, "m": -4, "s": 4}, 1.0, []),
 }
 
-# the parts of the flexfmu package an FMU carries (the kernels, not the CLI or the FMI builder)
-EMBEDDED = ("__init__.py", "config", "data", "dynamics", "fem", "orbit.py", "simulate.py", "fmi/__init__.py",
-            "fmi/slavebase.py")
+def _native_files() -> tuple[str, ...]:
+    from ..native import build as native_build
+
+    return (("native/__init__.py", "native/block.py", "native/build.py")
+            + tuple(f"native/c/{f}" for f in native_build.SOURCES + native_build.HEADERS))
+
+
+# the parts of the flexfmu package an FMU carries (the kernels and the compiled core's binding and
+# sources, not the CLI, the FMI builder or the native FMU's C wrapper); the library is added by
+# _stage_library (it is built from these sources, which the fingerprint covers)
+EMBEDDED = ("__init__.py", "config", "data", "dynamics", "fem", "orbit.py", "simulate.py", "propagate.py",
+            "fmi/__init__.py", "fmi/slavebase.py") + _native_files()
+# the load tables (issue 10, another increment), imported by config/loader.py once they exist
+EMBEDDED += ("loads",) if (PACKAGE_DIR / "loads").is_dir() else ()
 
 BUILTIN_TEMPLATES = {"spacecraft": ("spacecraft_slave.py", "SpacecraftSlave"),
                      "orbit": ("orbit_slave.py", "OrbitSlave"),
@@ -104,14 +118,17 @@ def _fmt(v) -> str:
     return repr(float(v))
 
 
-def _units_xml(root: Element, used: Iterable[str]) -> None:
+def _units_xml(root: Element, used: Iterable[str], units: Optional[dict] = None) -> None:
+    """<UnitDefinitions> of the units in ``used``, from ``units`` (default UNITS);
+    ValueError naming the units without a definition."""
+    units = UNITS if units is None else units
     used = sorted(set(u for u in used if u))
-    unknown = [u for u in used if u not in UNITS]
+    unknown = [u for u in used if u not in units]
     if unknown:
         raise ValueError(f"no unit definition for {unknown}")
     ud = SubElement(root, "UnitDefinitions")
     for u in used:
-        exps, factor, displays = UNITS[u]
+        exps, factor, displays = units[u]
         un = SubElement(ud, "Unit", name=u)
         attrs = {k: str(v) for k, v in exps.items()}
         if factor != 1.0:
@@ -195,7 +212,7 @@ def _stage(tmp: Path, kind: str, module: str, cls: str, toml_text: Optional[str]
         (stage / "spacecraft.toml").write_text(toml_text, encoding="utf-8")
     pkg = stage / "flexfmu"
     pkg.mkdir()
-    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc")
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
     for item in EMBEDDED:
         srcp = PACKAGE_DIR / item
         if srcp.is_dir():
@@ -203,6 +220,7 @@ def _stage(tmp: Path, kind: str, module: str, cls: str, toml_text: Optional[str]
         else:
             (pkg / item).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(srcp, pkg / item)
+    _stage_library(pkg)
     manifest = {p.relative_to(pkg).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
                 for p in sorted(pkg.rglob("*")) if p.is_file()}
     (stage / "flexfmu_manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=True), encoding="utf-8")
@@ -214,6 +232,30 @@ def _stage(tmp: Path, kind: str, module: str, cls: str, toml_text: Optional[str]
 BUILD_INFO = "flexfmu_build.json"       # in resources/: what the FMU was built from
 
 
+def _stage_library(pkg: Path) -> None:
+    """The compiled core into the staged copy ``pkg/native/_lib``: the library of this flexfmu
+    when it was built from the same sources (the installed one, or the one compiled on first
+    use into the user cache), else compiled here.  Raises RuntimeError when there is none and
+    no compiler: an FMU without its library would run ~100x slower, so that is not silent."""
+    from .. import native
+    from ..native import build as native_build
+
+    digest = native_build.source_hash(str(pkg / "native" / "c"))
+    if digest != native_build.source_hash():
+        raise RuntimeError(f"{pkg / 'native' / 'c'}: the staged C sources differ from {native_build.SRC_DIR}")
+    name = native_build.library_filename()
+    dest = pkg / "native" / "_lib"
+    dest.mkdir(parents=True, exist_ok=True)
+    for cand in (Path(native_build.PREBUILT_DIR) / name, Path(native_build.cache_dir(digest)) / name):
+        if native._open(str(cand), digest) is not None:        # exists, loads, built from these sources
+            shutil.copy2(cand, dest / name)
+            return
+    try:
+        native_build.compile_library(str(dest), str(pkg / "native" / "c"))
+    except (native_build.CompileError, OSError) as e:
+        raise RuntimeError(f"the FMU needs the compiled core (flexfmu/native) and it could not be built: {e}") from None
+
+
 def source_fingerprint(kind: str, toml_text: Optional[str]) -> str:
     """sha256 of everything an FMU of ``kind`` is built from: the spacecraft TOML, the
     embedded package, the slave template and the builder (fmi/), and pythonfmu's version."""
@@ -222,11 +264,11 @@ def source_fingerprint(kind: str, toml_text: Optional[str]) -> str:
     h = hashlib.sha256(f"{kind}\0{pfmu_version}\0".encode())
     h.update((toml_text or "").encode() + b"\0")
     files = set()
-    for item in EMBEDDED + ("fmi",):
+    for item in EMBEDDED + ("fmi",):          # not native/_lib: the library is built from native/c
         p = PACKAGE_DIR / item
         files |= {f for f in p.rglob("*") if f.is_file()} if p.is_dir() else {p}
     for f in sorted(files):
-        if "__pycache__" in f.parts or f.suffix in (".pyc", ".nbi", ".nbc"):
+        if "__pycache__" in f.parts or f.suffix == ".pyc":
             continue
         h.update(f.relative_to(PACKAGE_DIR).as_posix().encode() + b"\0" + hashlib.sha256(f.read_bytes()).digest())
     return h.hexdigest()

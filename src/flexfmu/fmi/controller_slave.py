@@ -256,6 +256,7 @@ class ControllerSlave(Fmi2Slave):
         self._t0 = self._t = float(start_time)
 
     def exit_initialization_mode(self):
+        SlaveChecks._flush_notes(self)
         self._error = ""
         try:
             for n, v in self._p.items():

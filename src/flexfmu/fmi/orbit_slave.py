@@ -131,6 +131,7 @@ class OrbitSlave(Fmi2Slave):
         self._t = float(start_time)
 
     def exit_initialization_mode(self):
+        SlaveChecks._flush_notes(self)
         self._init_error = ""
         try:
             self._orbit = self._make_orbit()

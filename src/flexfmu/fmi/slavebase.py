@@ -68,14 +68,24 @@ class SlaveChecks:
     metadata dicts in value-reference order, ``self._initialized`` whether
     ``fmi2ExitInitializationMode`` succeeded."""
 
+    def _flush_notes(self) -> None:
+        """Log the notes the constructor could not (see _check_model_description)."""
+        from pythonfmu.enums import Fmi2Status
+
+        for note in getattr(self, "_deferred_notes", ()):
+            self.log(note, Fmi2Status.warning)
+        self._deferred_notes = []
+
     def _check_model_description(self, here: str, note: str) -> None:
         """Inside an extracted FMU: the registered variables must be those of its modelDescription.xml;
         keeps its GUID (``self._md_guid``, None outside an FMU) for the FMU states."""
         from pythonfmu.enums import Fmi2Status
 
         self._md_guid = None
-        if note:
-            self.log(note, Fmi2Status.warning)
+        # logged at exitInitializationMode, not here: pythonfmu 0.7 crashes in fmi2FreeInstance
+        # (PySlaveInstance::clearLogBuffer) when the constructor logged and the instance is freed
+        # without being initialized
+        self._deferred_notes = [note] if note else []
         res = self.resources or here
         try:        # written by the builder beside the slave (fmpy's simulate_fmu extracts no modelDescription.xml)
             with open(os.path.join(res, "flexfmu_guid.txt"), encoding="ascii") as f:

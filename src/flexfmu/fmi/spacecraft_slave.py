@@ -2,12 +2,21 @@
 
 A thin layer over the kernels: the spacecraft description is the TOML file
 ``resources/spacecraft.toml`` of the FMU; each ``do_step(t, dt)`` integrates
-the equations of :mod:`flexfmu.dynamics.eom` over [t, t + dt] with scipy's
-``solve_ivp`` (DOP853, the tolerances of :func:`flexfmu.simulate.absolute_tolerances`),
-split at the deployment breakpoints of :func:`flexfmu.simulate.deployment_breakpoints`
-with the velocity jumps of :func:`flexfmu.dynamics.invariants.velocity_jump`
-where a constant-velocity profile starts or stops.  The inputs are held
-constant over a step (zero-order hold).
+the equations over [t, t + dt] in one call of the compiled core
+(:meth:`flexfmu.propagate.Propagator.advance`: DOP853 in C, the tolerances of
+:func:`flexfmu.simulate.absolute_tolerances`, the deployment breakpoints of
+:func:`flexfmu.simulate.deployment_breakpoints` and the velocity jumps where a
+constant-velocity profile starts or stops handled in the C loop, the step size
+carried from one doStep to the next); the outputs come from the core
+(``Core.state_outputs`` / ``Core.outputs``), evaluated when first read.  The
+inputs are held constant over a step (zero-order hold).
+
+The FMU carries the compiled library (``resources/flexfmu/native/_lib``, libc
+and libm only, loaded with ctypes): it never compiles at run time.  Without a
+usable library (none in the copy, a stale one, ``FLEXFMU_NATIVE=0``) the slave
+logs a warning and runs today's Python path: scipy's ``solve_ivp`` (DOP853)
+over :func:`flexfmu.dynamics.eom.derivative`, the same results to the
+tolerance, some 100x slower.  ``engine`` ("c" or "python") says which runs.
 
 ``flexfmu build`` copies this file into the FMU under a unique module and class
 name (``flexfmu_<name>_spacecraft.FlexfmuSfuSpacecraft``, ...) so that FMUs of
@@ -57,7 +66,7 @@ from flexfmu.dynamics.eom import Inputs, derivative, lengths_at  # noqa: E402
 from flexfmu.dynamics.invariants import velocity_jump  # noqa: E402
 from flexfmu.dynamics.outputs import evaluate_outputs, evaluate_state_outputs, needs_dynamics, output_specs  # noqa: E402
 from flexfmu.dynamics.structure import build  # noqa: E402
-from flexfmu.simulate import absolute_tolerances, deployment_breakpoints, initial_state  # noqa: E402
+from flexfmu.simulate import MIN_RTOL, absolute_tolerances, deployment_breakpoints, initial_state  # noqa: E402
 
 _MODEL_CACHE: dict = {}   # (toml text, overrides) -> SystemModel, shared by the instances of a process
 _MODEL_CACHE_MAX = 8
@@ -80,6 +89,7 @@ _DEPLOY = (("deploy_start", "start", "s", "start time of the length change"),
            ("deploy_to", "to", "m", "length after the change"),
            ("deploy_acceleration", "acceleration", "m/s2",
             "acceleration of a trapezoidal velocity profile; 0 = constant velocity"))
+_ENGINE: dict = {}        # the process's verdict on the compiled core: "engine", "note"
 _STATE_KEYS = ("_t", "_t0", "_x", "_y", "_u", "_p", "_initialized", "_init_error", "_n_steps", "_n_rhs", "_h", "_u_out", "_y_full")
 
 
@@ -118,6 +128,49 @@ def _model_for(toml_text: str, overrides: dict):
             _MODEL_CACHE.pop(next(iter(_MODEL_CACHE)))
         _MODEL_CACHE[key] = model
     return model
+
+
+def _embedded_library_problem() -> str:
+    """Why the FMU's own flexfmu copy cannot use its compiled library ("" when it can, or when
+    flexfmu is not the FMU's copy).  Checked before the core is loaded, which would compile
+    a missing or stale library: an FMU must never need a compiler at run time."""
+    import ctypes
+
+    import flexfmu
+    from flexfmu.native import build as native_build
+
+    pkg = os.path.dirname(os.path.abspath(flexfmu.__file__))
+    if os.path.normcase(pkg) != os.path.normcase(os.path.join(_HERE, "flexfmu")):
+        return ""                                     # an installed flexfmu: its own rules (it may compile)
+    lib = os.path.join(native_build.PREBUILT_DIR, native_build.library_filename())
+    if not os.path.isfile(lib):
+        return f"the FMU carries no compiled core ({lib} is missing)"
+    try:
+        handle = ctypes.CDLL(lib)
+        handle.fc_source_hash.restype = ctypes.c_char_p
+        built = handle.fc_source_hash().decode()
+    except (OSError, AttributeError) as e:
+        return f"{lib} does not load: {e}"
+    want = native_build.source_hash()
+    if built != want:
+        return f"{lib} was built from other sources (hash {built}, the FMU's C sources {want})"
+    return ""
+
+
+def _engine() -> tuple[str, str]:
+    """("c", where the library is) or ("python", why not): decided once per process."""
+    if not _ENGINE:
+        from flexfmu import native
+        from flexfmu.native import build as native_build
+
+        problem = _embedded_library_problem()
+        if not problem and not native.available():
+            problem = f"the compiled core is not available: {native.unavailable_reason()}"
+        if problem:
+            _ENGINE.update(engine="python", note=problem)
+        else:
+            _ENGINE.update(engine="c", note=native_build.PREBUILT_DIR)
+    return _ENGINE["engine"], _ENGINE["note"]
 
 
 class SpacecraftSlave(Fmi2Slave):
@@ -221,6 +274,11 @@ class SpacecraftSlave(Fmi2Slave):
         self._lin = None               # linear model when the parameter linear is true
         self._u_out = dict(self._u)    # inputs the current outputs are evaluated with
         self._bps = []
+        self._cores: dict = {}         # id(model) -> (model, Core): the compiled right-hand side and outputs
+        self._prop = None              # the Propagator of the current model and rtol
+        self._prop_key = None
+        self.engine, self._engine_note = _engine()   # "c" (compiled core) or "python" (flexfmu.dynamics.eom)
+        self._engine_logged = False
         self._variables: list[dict] = []
         self._register_all()
         self._check_model_description(_HERE, _FLEXFMU_NOTE)
@@ -317,9 +375,33 @@ class SpacecraftSlave(Fmi2Slave):
         wheel = np.array([u[n] if n else 0.0 for n in self._wheel_names], dtype=float)
         return Inputs(torque, Q, wheel), u["theta_dot"], u["mu_over_R3"]
 
+    def _core(self):
+        """The compiled core of the current model (None on the Python path), built once per model."""
+        if self.engine != "c":
+            return None
+        hit = self._cores.get(id(self._model))
+        if hit is None or hit[0] is not self._model:
+            from flexfmu.native import Core
+
+            if len(self._cores) >= _MODEL_CACHE_MAX:
+                self._cores.pop(next(iter(self._cores)))
+            hit = self._cores[id(self._model)] = (self._model, Core(self._model))
+        return hit[1]
+
     def _eval(self, x, u, t):
+        """Every output at (t, x) with the inputs u."""
         inp, thd, n2 = self._inputs(u)
+        core = self._core()
+        if core is not None:
+            return core.outputs(t, x, inp, thd, n2)
         return np.asarray(evaluate_outputs(self._model, t, x, inp, thd, n2), float)
+
+    def _eval_state(self, x, t, theta_dot):
+        """The outputs the state alone gives (angles, rates, tips), NaN elsewhere."""
+        core = self._core()
+        if core is not None:
+            return core.state_outputs(t, x, theta_dot)
+        return evaluate_state_outputs(self._model, t, x, theta_dot)
 
     def _overrides(self) -> dict:
         ov = {}
@@ -372,7 +454,7 @@ class SpacecraftSlave(Fmi2Slave):
             # evaluated when first read after a step, with that step's inputs: the state-only
             # outputs (angles, rates, tips) cheaply, the rest (accelerations, H, energies) when read
             if self._y is None:
-                self._y = evaluate_state_outputs(self._model, self._t, self._x, self._u_out["theta_dot"])
+                self._y = self._eval_state(self._x, self._t, self._u_out["theta_dot"])
                 self._y_full = False
             if self._dyn[i] and not self._y_full:
                 self._y = self._eval(self._x, self._u_out, self._t)
@@ -392,7 +474,22 @@ class SpacecraftSlave(Fmi2Slave):
                 self._model, self._bps = model, bps
         return self._preview[i]
 
+    def _log_engine(self):
+        """Say once per instance which equations run (not at instantiation: pythonfmu 0.7 crashes in
+        fmi2FreeInstance when a message logged in the constructor is still queued)."""
+        if self._engine_logged:
+            return
+        self._engine_logged = True
+        if self.engine == "c":
+            self.log(f"{self.instance_name}: dynamics on the compiled core (flexfmu.native, library in "
+                     f"{self._engine_note})")
+        else:
+            self.log(f"{self.instance_name}: {self._engine_note}; the Python equations (flexfmu.dynamics.eom) "
+                     "are used instead: the same results to the tolerance, some 100x slower", Fmi2Status.warning)
+
     def exit_initialization_mode(self):
+        SlaveChecks._flush_notes(self)
+        self._log_engine()
         self._init_error = ""
         try:
             self._check_pars()
@@ -443,6 +540,48 @@ class SpacecraftSlave(Fmi2Slave):
                                ", ".join(f"{n} = {self._u[n]!r}" for n in bad))
         if self._p["linear"]:
             return self._linear_step(t, dt)
+        if self.engine == "c":
+            return self._core_step(t, dt)
+        return self._python_step(t, dt)
+
+    def _propagator(self):
+        """The Propagator of the current model at the parameter rtol (rebuilt when either
+        changes: rtol is tunable); no tumble limit in C: the slave checks it at the step's end."""
+        rtol = self._p["rtol"]
+        key = (id(self._model), rtol)
+        if self._prop is None or self._prop_key != key or self._prop.model is not self._model:
+            from flexfmu.propagate import Propagator
+
+            if rtol < MIN_RTOL:                   # as scipy's solve_ivp on the Python path, not silently
+                self.log(f"{self.instance_name}: parameter rtol = {rtol!r} is below 100 eps: "
+                         f"{MIN_RTOL:.3g} is used", Fmi2Status.warning)
+            self._prop = Propagator(self._model, max(rtol, MIN_RTOL), core=self._core())
+            self._prop_key = key
+        return self._prop
+
+    def _core_step(self, t, dt):
+        """One communication step in C: Propagator.advance with the inputs, theta_dot and
+        mu/R^3 held; the breakpoints and velocity jumps inside [t, t + dt] and at its end
+        are handled in the C loop (the state at t is after any jump at t)."""
+        prop = self._propagator()
+        inp, thd, n2 = self._inputs(self._u)
+        prop.step = self._h                       # the step size carried over (0: selected anew)
+        t_end = t + dt
+        r = prop.advance(self._x, t, t_end, inp, theta_dot=thd, n2=n2)
+        self._n_rhs += r.stats.nfev
+        if r.status != "ok" or not np.all(np.isfinite(r.x)):
+            why = r.message if r.status != "ok" else "non-finite state"
+            head = "integration failed at t = "
+            if why.startswith(head) and ": " in why:      # the C message repeats the head: keep its reason
+                why = why.split(": ", 1)[1]
+            return self._discard(f"integration failed at t = {r.t:.9g} s (step from {t:.9g} s, "
+                                 f"size {dt:.6g} s): {why}")
+        self._h = r.stats.h_next
+        return self._accept(r.x, t_end)
+
+    def _python_step(self, t, dt):
+        """One communication step on the Python path (no compiled core): scipy's DOP853 over
+        eom.derivative, piecewise between the breakpoints, with the velocity jumps."""
         model = self._model
         inp, thd, n2 = self._inputs(self._u)
         rtol = self._p["rtol"]
@@ -475,6 +614,10 @@ class SpacecraftSlave(Fmi2Slave):
             if j and abs(tb - t_end) <= self._eps(t_end):
                 x = self._jump(x, tb)
         self._n_rhs += counter[0]
+        return self._accept(x, t_end)
+
+    def _accept(self, x, t_end):
+        """The step's end state x at t_end becomes the FMU's; discard when beyond tumble_limit."""
         q = x[0:4]
         y = np.array(dcm_to_euler(quat_to_dcm(q / math.sqrt(float(q @ q)))))   # for the checks
         if not np.all(np.isfinite(y)):

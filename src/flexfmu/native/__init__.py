@@ -134,6 +134,8 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.fp_orbit_state.restype = None
     lib.fp_set_convention.argtypes = [P, ctypes.c_int]
     lib.fp_set_convention.restype = ctypes.c_int
+    lib.fp_set_input_rates.argtypes = [P, ctypes.c_double, P, P]
+    lib.fp_set_input_rates.restype = ctypes.c_int
     lib.fp_set_tumble.argtypes = [P, ctypes.c_double, ctypes.c_int]
     lib.fp_set_tumble.restype = ctypes.c_int
     lib.fp_set_step.argtypes = [P, ctypes.c_double]

@@ -46,6 +46,12 @@ struct fp_prop {
     int64_t rhs_failures, output_evals;
     double t_failure;
     char message[FP_MESSAGE_SIZE];
+    /* fp_set_input_rates: inputs affine in t over a call, held + rate (t - rate_t0) */
+    int have_rates;
+    double rate_t0;
+    double *torque_rate, *Q_rate;   /* 3, n [N m/s, N/s or N m/s] */
+    double *torque_now, *Q_now;     /* 3, n: the inputs at the current t */
+    fc_inputs u_now;
 };
 
 /* ------------------------------------------------------------------ Kepler orbit (orbit.py) */
@@ -112,6 +118,19 @@ static void orbit_at(const fp_prop *p, double t, double *theta_dot, double *n2) 
 }
 
 /* ------------------------------------------------------------------ callbacks of the integrator */
+/* The inputs at t: the held ones, plus their rates times (t - rate_t0) when rates are set
+   (lengths as set on p->u by the caller). */
+static const fc_inputs *inputs_at(fp_prop *p, double t) {
+    if (!p->have_rates) return &p->u;
+    const double dt = t - p->rate_t0;
+    for (int i = 0; i < 3; i++) p->torque_now[i] = p->torque[i] + p->torque_rate[i] * dt;
+    for (int i = 0; i < p->n; i++) p->Q_now[i] = p->Q[i] + p->Q_rate[i] * dt;
+    p->u_now = p->u;
+    p->u_now.torque = p->torque_now;
+    p->u_now.Q = p->Q_now;
+    return &p->u_now;
+}
+
 static int rhs_cb(void *ctx, double t, const double *x, double *xdot) {
     fp_prop *p = (fp_prop *)ctx;
     double thd, n2;
@@ -125,7 +144,7 @@ static int rhs_cb(void *ctx, double t, const double *x, double *xdot) {
     /* exact convention: a step leaving a breakpoint sees the profiles' right limit there, a step
        ending on one their left limit (NaN compares unequal: no breakpoint) */
     p->u.lengths = t == p->start_t ? p->lens_start : t == p->end_t ? p->lens_end_left : NULL;
-    const int rc = fc_rhs(p->m, t, x, &p->u, thd, n2, xdot, &p->w);
+    const int rc = fc_rhs(p->m, t, x, inputs_at(p, t), thd, n2, xdot, &p->w);
     p->u.lengths = NULL;
     if (rc == FC_ERR_SINGULAR) {    /* x_dot is NaN: the step is rejected, as scipy does */
         p->rhs_failures++;
@@ -178,7 +197,7 @@ static int sample_cb(void *ctx, size_t k, double t, const double *x) {
         /* exact convention: a sample at a breakpoint is after it, lengths included */
         p->u.lengths = t == p->start_t ? p->lens_start : t == p->end_t ? p->lens_end_right : NULL;
         /* a singular mass matrix leaves NaN in the dynamic outputs: data, not an abort */
-        fc_outputs(p->m, t, x, &p->u, thd, n2, 1, a->sample_y + (int64_t)k * p->n_out, &p->w);
+        fc_outputs(p->m, t, x, inputs_at(p, t), thd, n2, 1, a->sample_y + (int64_t)k * p->n_out, &p->w);
         p->u.lengths = NULL;
         p->output_evals++;
     }
@@ -218,7 +237,8 @@ fp_prop *fp_create(const fc_model *m, double rtol, const double *atol, int64_t n
     {
         const int64_t nw_doubles = fc_work_doubles(m);
         /* inputs, breakpoints, 2 + 4 length tables of 3 n_dep, a state */
-        const int64_t extra = 3 + p->n + p->nw + 4 * (int64_t)p->n_dep + 18 * (int64_t)p->n_dep + p->size;
+        const int64_t extra = 3 + p->n + p->nw + 4 * (int64_t)p->n_dep + 18 * (int64_t)p->n_dep + p->size
+                              + 2 * (3 + (int64_t)p->n);          /* input rates and current inputs */
         double *buf = (double *)calloc((size_t)(nw_doubles + extra + 1), sizeof(double));
         p->bp_jump = (int32_t *)calloc((size_t)(4 * p->n_dep + 1), sizeof(int32_t));
         if (!buf || !p->bp_jump) {
@@ -239,6 +259,10 @@ fp_prop *fp_create(const fc_model *m, double rtol, const double *atol, int64_t n
         p->lens_end_left = buf; buf += 3 * p->n_dep;
         p->lens_end_right = buf; buf += 3 * p->n_dep;
         p->lens_tmp = buf; buf += 3 * p->n_dep;
+        p->torque_rate = buf; buf += 3;
+        p->Q_rate = buf; buf += p->n;
+        p->torque_now = buf; buf += 3;
+        p->Q_now = buf; buf += p->n;
         p->xj = buf;
     }
     p->u.torque = p->torque;
@@ -289,6 +313,32 @@ int fp_set_orbit(fp_prop *p, const fp_orbit *o) {
     }
     p->orbit = *o;
     p->have_orbit = 1;
+    return FP_OK;
+}
+
+int fp_set_input_rates(fp_prop *p, double t0, const double *torque_rate, const double *Q_rate) {
+    if (!torque_rate && !Q_rate) {
+        p->have_rates = 0;
+        return FP_OK;
+    }
+    if (!isfinite(t0)) {
+        set_message(p->message, "fp_set_input_rates: t0 = %g is not finite", t0);
+        return FP_BAD_INPUT;
+    }
+    for (int i = 0; torque_rate && i < 3; i++)
+        if (!isfinite(torque_rate[i])) {
+            set_message(p->message, "fp_set_input_rates: torque_rate[%d] = %g is not finite", i, torque_rate[i]);
+            return FP_BAD_INPUT;
+        }
+    for (int i = 0; Q_rate && i < p->n; i++)
+        if (!isfinite(Q_rate[i])) {
+            set_message(p->message, "fp_set_input_rates: Q_rate[%d] = %g is not finite", i, Q_rate[i]);
+            return FP_BAD_INPUT;
+        }
+    for (int i = 0; i < 3; i++) p->torque_rate[i] = torque_rate ? torque_rate[i] : 0.0;
+    for (int i = 0; i < p->n; i++) p->Q_rate[i] = Q_rate ? Q_rate[i] : 0.0;
+    p->rate_t0 = t0;
+    p->have_rates = 1;
     return FP_OK;
 }
 

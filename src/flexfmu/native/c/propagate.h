@@ -125,6 +125,11 @@ FC_API int fp_set_orbit(fp_prop *p, const fp_orbit *o);
 FC_API void fp_orbit_state(const fp_orbit *o, double t, double out[4]);
 /* The breakpoint convention (FP_BREAKPOINTS_*). */
 FC_API int fp_set_convention(fp_prop *p, int convention);
+/* Inputs varying linearly over the next calls (piecewise-linear loads, cut at their corners):
+ * the inputs at t are the call's held torque and Q plus torque_rate (3, N m/s) and Q_rate
+ * (n, N/s or N m/s) times (t - t0) [s], in the right-hand side and in the outputs.  Both NULL:
+ * inputs held again (the default).  Wheel torques stay held.  FP_BAD_INPUT if not finite. */
+FC_API int fp_set_input_rates(fp_prop *p, double t0, const double *torque_rate, const double *Q_rate);
 /* Tumble limit [rad] on the axes (FP_AXIS_* mask); limit <= 0 or axes = 0: no limit. */
 FC_API int fp_set_tumble(fp_prop *p, double limit, int axes);
 /* Step size to try next [s] (0: select as scipy does) and its current value. */
