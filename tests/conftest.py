@@ -12,4 +12,3 @@ def fmu_dir(tmp_path_factory):
         build_spacecraft_fmu(name, d)
     build_orbit_fmu(d)
     return d
-
