@@ -129,7 +129,8 @@ def cmd_simulate(args) -> int:
     # every argument checked before any work
     stop, dt = check_times(args.stop_time, args.interval, stop_name="--stop-time", interval_name="--interval")
     method = _method(args.method)
-    check_solver(method, args.rtol, args.atol, method_name="--method", rtol_name="--rtol", atol_name="--atol")
+    check_solver(method, args.rtol, args.atol, method_name="--method", rtol_name="--rtol", atol_name="--atol",
+                 resolve=False)
     engine = "c" if use_core(method, args.engine) else "python"       # --engine c without a core: refused here
     sc = load_spacecraft(args.spacecraft, overrides=_overrides(args.set))
     model = build(sc)

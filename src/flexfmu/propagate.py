@@ -395,7 +395,7 @@ def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
     sample at a break time is taken after the break, as in simulate.
     Raises ValueError on bad times or tolerances, before any work."""
     stop_time, dt = check_times(stop_time, output_interval)
-    _, rtol, notes = check_solver("DOP853", rtol, atol)
+    _, rtol, notes = check_solver("DOP853", rtol, atol, resolve=False)
     if not (isinstance(chunks, int) and chunks >= 1):
         raise ValueError(f"chunks must be an integer >= 1, got {chunks!r}")
     u = inputs if inputs is not None else Inputs.zero(model)

@@ -28,19 +28,21 @@ from pathlib import Path
 from typing import Callable, Optional
 
 import numpy as np
-from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, OdeSolver, Radau
 
 from . import native
 from .config.model import Spacecraft
 from .dynamics.attitude import dcm_to_quat, euler_rate_matrix, euler_to_dcm
 from .dynamics.deployment import breakpoints
+from .dynamics.eig import generalized_eigh
 from .dynamics.eom import Inputs, derivative, lengths_at
 from .dynamics.invariants import velocity_jump
 from .dynamics.outputs import evaluate_outputs, output_specs
 from .dynamics.structure import SystemModel, build
 from .orbit import KeplerOrbit
 
-METHODS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
+#: scipy's solver classes by name (imported only when the Python driver runs: the C path
+#: never needs scipy.integrate, whose import is a third of a short run's process wall)
+METHODS = ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")
 # explicit methods: (stability bound |h omega| on the imaginary axis, right-hand sides per step),
 # the bound from each tableau's stability function |R(i y)| <= 1 (scipy's A, B coefficients)
 EXPLICIT = {"RK23": (1.73, 3), "RK45": (1.0, 6), "DOP853": (5.96, 12)}
@@ -126,15 +128,25 @@ def check_times(stop_time, output_interval=None, *, stop_name: str = "stop_time"
 
 
 def check_solver(method, rtol, atol, *, method_name: str = "method", rtol_name: str = "rtol",
-                 atol_name: str = "atol") -> tuple[type, float, list]:
+                 atol_name: str = "atol", resolve: bool = True) -> tuple:
     """(solver class, rtol used, warnings): a known method (a name of METHODS or an
     OdeSolver subclass), 0 < rtol < 1 (below
     MIN_RTOL it is raised to MIN_RTOL with a warning, as scipy would silently),
-    finite atol >= 0.  Raises ValueError naming the argument."""
-    if isinstance(method, type) and issubclass(method, OdeSolver):     # as solve_ivp takes it
-        cls = method
+    finite atol >= 0.  Raises ValueError naming the argument.  ``resolve=False``
+    checks without importing scipy and returns the method's name instead of its class."""
+    if isinstance(method, type):
+        from scipy.integrate import OdeSolver
+
+        cls = method if issubclass(method, OdeSolver) else None     # as solve_ivp takes it
+    elif isinstance(method, str) and method in METHODS:
+        if resolve:
+            import scipy.integrate
+
+            cls = getattr(scipy.integrate, method)
+        else:
+            cls = method
     else:
-        cls = METHODS.get(method) if isinstance(method, str) else None
+        cls = None
     if cls is None:
         raise ValueError(f"{method_name} {method!r} is not one of {', '.join(METHODS)}")
     notes = []
@@ -215,8 +227,6 @@ def _modes(model: SystemModel, orbit: KeplerOrbit, t: float, x: np.ndarray):
     """(w2 [rad^2/s^2], V, M) of K v = w^2 M v at time ``t`` [s], M the elastic mass with the
     attitude free (M_pp - M_wp^T J^-1 M_wp); None for a rigid model or a mass matrix
     that is not positive definite (no estimate rather than a wrong one)."""
-    import scipy.linalg as sla
-
     from .dynamics.eom import evaluate, stiffness_damping
 
     if model.layout.n == 0:
@@ -226,10 +236,11 @@ def _modes(model: SystemModel, orbit: KeplerOrbit, t: float, x: np.ndarray):
     K, _ = stiffness_damping(model, lengths_at(model, t)[0] if model.deploying else None)
     M = mt.M_pp - mt.M_wp.T @ np.linalg.solve(mt.J, mt.M_wp)
     try:
-        w2, V = sla.eigh(0.5 * (K + K.T), 0.5 * (M + M.T))
+        w2, V = generalized_eigh(0.5 * (K + K.T), 0.5 * (M + M.T))
     except (np.linalg.LinAlgError, ValueError):
         return None
     return np.maximum(w2, 0.0), V, M
+
 
 
 def _dominant(V: np.ndarray, M: np.ndarray, i: int, names: list) -> list:

@@ -18,10 +18,10 @@ derivatives with respect to arc length.
 """
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import numpy as np
-from scipy.optimize import brentq
 
 
 @lru_cache(maxsize=None)
@@ -31,8 +31,23 @@ def cantilever_beta(r: int) -> float:
         raise ValueError(f"mode index r must be >= 1, got {r}")
     guess = (2 * r - 1) * np.pi / 2
     # cos b cosh b + 1 scaled by exp(-b) to stay finite for large b
-    f = lambda b: np.cos(b) * (1 + np.exp(-2 * b)) / 2 + np.exp(-b)
-    return float(brentq(f, guess - 0.6, guess + 0.6, xtol=1e-15, rtol=4 * np.finfo(float).eps))
+    f = lambda b: math.cos(b) * (1 + math.exp(-2 * b)) / 2 + math.exp(-b)
+    # bisection to the last bit (no scipy.optimize: its import is a third of a short run's wall)
+    lo, hi = guess - 0.6, guess + 0.6
+    f_lo = f(lo)
+    if f_lo * f(hi) > 0:                          # pragma: no cover - the bracket holds for every r >= 1
+        raise ArithmeticError(f"cantilever_beta({r}): no sign change in [{lo}, {hi}]")
+    while True:
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):                       # adjacent doubles: converged
+            return mid
+        f_mid = f(mid)
+        if f_mid == 0.0:
+            return mid
+        if (f_mid < 0) == (f_lo < 0):
+            lo, f_lo = mid, f_mid
+        else:
+            hi = mid
 
 
 def _bending_raw(r: int, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..config.model import CENTRAL, Member, Spacecraft
 from .attitude import rot_z
+from .eig import generalized_eigh
 from .layout import Coordinate, StateLayout
 from . import shapes
 
@@ -273,9 +274,7 @@ def _damping(K: np.ndarray, M: np.ndarray, zeta: float) -> np.ndarray:
     """Modal damping matrix M V diag(2 zeta omega) V^T M of the pair (K, M)."""
     if zeta == 0.0 or K.size == 0 or not (np.all(np.isfinite(K)) and np.all(np.isfinite(M))):
         return np.zeros_like(K)          # a non-finite K is reported by _check_finite
-    from scipy.linalg import eigh
-
-    lam, V = eigh(K, M)
+    lam, V = generalized_eigh(K, M)
     w = np.sqrt(np.clip(lam, 0.0, None))
     return M @ V @ np.diag(2.0 * zeta * w) @ V.T @ M
 
@@ -543,8 +542,6 @@ def _initial_shape(p0, ks, coords, K, Mown, initial_modes, initial_tip, tips, me
     """Initial coordinates: explicit modal values, or the member's first
     (clamped, symmetric for the central beam) eigenmode per bending direction
     scaled to the requested tip deflection; also records the tip outputs."""
-    from scipy.linalg import eigh
-
     if initial_modes:
         for k, v in zip(ks, initial_modes):
             p0[k] = v
@@ -562,7 +559,7 @@ def _initial_shape(p0, ks, coords, K, Mown, initial_modes, initial_tip, tips, me
             cand = [k for k in sel if coords[k].symmetric] or sel
             if not (np.all(np.isfinite(K[np.ix_(cand, cand)])) and np.all(np.isfinite(Mown[np.ix_(cand, cand)]))):
                 continue                 # reported by _check_finite
-            lam, V = eigh(K[np.ix_(cand, cand)], Mown[np.ix_(cand, cand)])
+            lam, V = generalized_eigh(K[np.ix_(cand, cand)], Mown[np.ix_(cand, cand)])
             vec = V[:, 0] / V[:, 0].sum()
             p0[cand] = tip * vec
 

@@ -16,12 +16,18 @@ Modules (one job each):
 * :mod:`~flexfmu.fem.modal`     - dense and sparse eigen solution
 """
 
-from .assembly import AssembledSystem, assemble
-from .errors import FEMError
-from .modal import ModalResult, classify_rigid, modes, modes_dense, modes_sparse
-from .plate import PlateStrip, chordwise_limit_hz, plate_strip_section
-from .sections import BeamSection
-from .structure import DOF_NAMES, Member, Node, PointMass, RigidLink, Structure, Support
+import importlib
+
+#: public name -> submodule; imported on first use (PEP 562) so that importing
+#: flexfmu.fem.commands (the CLI's `modes` parser) does not import scipy.sparse
+_EXPORTS = {
+    "AssembledSystem": "assembly", "assemble": "assembly", "FEMError": "errors",
+    "ModalResult": "modal", "classify_rigid": "modal", "modes": "modal", "modes_dense": "modal",
+    "modes_sparse": "modal", "PlateStrip": "plate", "chordwise_limit_hz": "plate",
+    "plate_strip_section": "plate", "BeamSection": "sections", "DOF_NAMES": "structure", "Member": "structure",
+    "Node": "structure", "PointMass": "structure", "RigidLink": "structure", "Structure": "structure",
+    "Support": "structure",
+}
 
 __all__ = [
     "FEMError", "BeamSection", "PlateStrip", "plate_strip_section", "chordwise_limit_hz",
@@ -29,3 +35,15 @@ __all__ = [
     "AssembledSystem", "assemble", "ModalResult", "modes", "modes_dense", "modes_sparse",
     "classify_rigid",
 ]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
