@@ -98,3 +98,28 @@ def test_interrupted_simulation_keeps_what_it_computed(monkeypatch):
     assert 250.0 <= res.t[-1] <= 300.0 and res.t[0] == 0.0
     assert res.t_reached <= 300.0 and res.t[-1] <= res.t_reached          # no right-hand side past 300 s succeeded
     assert res.message == f"interrupted at t = {res.t_reached:.6g} s"
+
+
+def test_csv_rows_are_what_csv_writer_writes_with_shortest_repr(tmp_path):
+    """The fast row writer gives byte for byte csv.writer's output of repr(float) values,
+    non-finite values, -0.0, subnormals and empty chunks included (read back exactly)."""
+    import io
+
+    from flexfmu.simulate import CsvWriter
+
+    t = np.array([0.0, 0.1, 1e-300, 2700.0])
+    y = np.array([[1.0, -0.0, np.nan], [np.inf, 1e-17, 3.0], [5e-324, 2.0, 1 / 3], [0.1, 0.2, 0.3]])
+    path = tmp_path / "r.csv"
+    with CsvWriter(path, ["a", "b", "c"]) as w:
+        w.write(t, y)
+        w.write(t[:0], y[:0])
+        w.write(t[:1], y[:1])
+    buf = io.StringIO()
+    cw = csv.writer(buf)
+    cw.writerow(["time", "a", "b", "c"])
+    rows = [[repr(float(ti))] + [repr(float(v)) for v in row] for ti, row in zip(t, y)]
+    cw.writerows(rows + rows[:1])
+    with open(path, newline="") as f:
+        assert f.read() == buf.getvalue()
+    back = np.genfromtxt(path, delimiter=",", skip_header=1)
+    np.testing.assert_array_equal(back[:4, 1:], y)
