@@ -35,7 +35,7 @@ from .dynamics.outputs import output_specs
 from .dynamics.structure import SystemModel
 from .orbit import KeplerOrbit
 from .simulate import (MIN_RTOL, SimulationResult, absolute_tolerances, check_solver, check_times, initial_state,
-                       is_interrupt, sample_times, stiffness_warning)
+                       is_interrupt, start_run, stiffness_warning)
 
 __all__ = ["Propagator", "AdvanceResult", "AdvanceStats", "simulate_native", "CHUNKS"]
 
@@ -400,20 +400,7 @@ def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
         raise ValueError(f"chunks must be an integer >= 1, got {chunks!r}")
     u = inputs if inputs is not None else Inputs.zero(model)
     sched = _load_schedule(model, loads, u)
-    x = initial_state(model, orbit) if x0 is None else np.array(x0, float)
-    if x.shape != (model.layout.size,):
-        raise ValueError(f"x0 must have {model.layout.size} components (layout {model.layout.names}), "
-                         f"got shape {x.shape}")
-    t_out = sample_times(stop_time, dt)
-    warnings_: list[str] = []
-
-    def note(text: str) -> None:
-        warnings_.append(text)
-        if warn is not None:
-            warn(text)
-
-    for text in notes:
-        note(text)
+    x, t_out, warnings_, note = start_run(model, orbit, x0, stop_time, dt, notes, warn)
     prop = Propagator(model, rtol, atol, orbit=orbit, tumble_limit=tumble_limit, convention=convention)
     hint = stiffness_warning(model, orbit, stop_time, "DOP853", atol, x, rhs_cost=_rhs_cost(prop.core, x))
     if hint:

@@ -197,6 +197,28 @@ def initial_state(model: SystemModel, orbit: KeplerOrbit) -> np.ndarray:
     return x
 
 
+def start_run(model: SystemModel, orbit: KeplerOrbit, x0, stop_time: float, dt: float, notes: list,
+              warn: Optional[Callable[[str], None]]):
+    """What both drivers (Python here, C in flexfmu.propagate) begin with: the initial
+    state (``x0`` checked against the layout, else the spacecraft's), the sample grid,
+    and the warnings list with ``note(text)``, which also calls ``warn``; ``notes`` are
+    noted first.  Returns (x, t_out, warnings, note)."""
+    x = initial_state(model, orbit) if x0 is None else np.array(x0, float)
+    if x.shape != (model.layout.size,):
+        raise ValueError(f"x0 must have {model.layout.size} components (layout {model.layout.names}), "
+                         f"got shape {x.shape}")
+    warnings_: list[str] = []
+
+    def note(text: str) -> None:
+        warnings_.append(text)
+        if warn is not None:
+            warn(text)
+
+    for text in notes:
+        note(text)
+    return x, sample_times(stop_time, dt), warnings_, note
+
+
 def absolute_tolerances(model: SystemModel, atol: float = 1e-12) -> np.ndarray:
     """Per-component absolute tolerances: quaternion and rates at ``atol``,
     elastic coordinates at ``atol * 100`` (metres; their velocities likewise)."""
@@ -499,20 +521,7 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
     stop_time, dt = check_times(stop_time, output_interval)
     solver_cls, rtol, notes = check_solver(method, rtol, atol)
     u = inputs if inputs is not None else Inputs.zero(model)
-    x = initial_state(model, orbit) if x0 is None else np.array(x0, float)
-    if x.shape != (model.layout.size,):
-        raise ValueError(f"x0 must have {model.layout.size} components (layout {model.layout.names}), "
-                         f"got shape {x.shape}")
-    t_out = sample_times(stop_time, dt)
-    warnings_: list[str] = []
-
-    def note(text: str) -> None:
-        warnings_.append(text)
-        if warn is not None:
-            warn(text)
-
-    for text in notes:
-        note(text)
+    x, t_out, warnings_, note = start_run(model, orbit, x0, stop_time, dt, notes, warn)
     hint = stiffness_warning(model, orbit, stop_time, solver_cls.__name__, atol, x)
     if hint:
         note(hint)
