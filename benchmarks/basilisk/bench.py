@@ -18,8 +18,8 @@ largest |theta - theta_ref| over both hinge angles and all samples (every
 Configurations: flexfmu_hub_panels.py ``--path native`` (engine c: the C core)
 and ``--path scipy`` (engine python: scipy's DOP853) over rtol, and with ``--cli``
 the ``flexfmu simulate`` command itself (``--engine c`` and ``python``); Basilisk
-RKF78 and RKF45 over relTol (absTol = relTol x 1e-2) at task periods 0.1 s and
-0.5 s, and RK4 over the step.  Prints a markdown table of every run and the
+RKF78 over relTol (absTol = relTol x 1e-2) at task periods 0.1 s and 0.5 s
+(``--tasks``), RKF45 over relTol at 0.1 s, and RK4 over the step.  Prints a markdown table of every run and the
 equal-accuracy pairs (and writes all figures to ``--json``; ``--from-json``
 prints the tables of such a file again).
 """
@@ -88,13 +88,6 @@ def configs(case: str, args) -> list[dict]:
                         cmd=nice + [args.flexfmu_python, str(HERE / "flexfmu_hub_panels.py"), *common, *c["flex"],
                                     "--path", "native", "--rtol", rtol, "--atol", atol, "--out", "{out}"]))
 
-    def whatif(rtol):
-        out.append(dict(code="flexfmu", family="flexfmu", ref=False,
-                        label=f"what-if, scipy never imported: flexfmu C engine rtol {rtol}",
-                        cmd=nice + [args.flexfmu_python, str(HERE / "whatif_no_scipy.py"),
-                                    str(HERE / "flexfmu_hub_panels.py"), *common, *c["flex"],
-                                    "--path", "native", "--rtol", rtol, "--out", "{out}"]))
-
     def scipy_path(rtol):
         out.append(dict(code="flexfmu", family="flexfmu", ref=False,
                         label=f"flexfmu python engine (scipy DOP853) rtol {rtol}",
@@ -119,8 +112,6 @@ def configs(case: str, args) -> list[dict]:
         flex("1e-13", "1e-15", ref=True)
         for r in args.flex_rtols:
             flex(r)
-        for r in args.whatif_rtols:
-            whatif(r)
         for r in args.scipy_rtols:
             scipy_path(r)
         if args.cli:
@@ -131,7 +122,7 @@ def configs(case: str, args) -> list[dict]:
     if "basilisk" not in args.families:
         return out
     bsk("rkf78", "0.1", "1e-13", "1e-15", ref=True)
-    for dt in ("0.1", "0.5"):
+    for dt in args.tasks:
         for r in args.rkf78_rtols:
             bsk("rkf78", dt, r, f"{float(r) * 1e-2:g}")
     for r in args.rkf45_rtols:
@@ -153,12 +144,12 @@ def print_tables(case: str, stop: float, interval: float, repeat: int, rows: lis
         e = "reference" if r["ref"] else f"{r['error']:.2e}"
         inner = "" if r["inner"] != r["inner"] else f"{r['inner']:.3f}"
         print(f"| {r['label']} | {e} | {r['wall']:.2f} | {r['cpu']:.2f} | {inner} |")
-    print(f"\nEqual accuracy: for each flexfmu C-engine (and what-if) run, the Basilisk run of least process "
+    print(f"\nEqual accuracy: for each flexfmu C-engine run, the Basilisk run of least process "
           f"wall among those whose error is at most {SLACK:g} x flexfmu's; ratios of medians (Basilisk / flexfmu).\n")
     print("| flexfmu run | error | Basilisk run | error | wall ratio | CPU ratio | integration ratio |")
     print("|---|---|---|---|---|---|---|")
     for f in rows:
-        if f["ref"] or f.get("failed") or not f["label"].startswith(("flexfmu C engine", "what-if")):
+        if f["ref"] or f.get("failed") or not f["label"].startswith("flexfmu C engine"):
             continue
         ok = [b for b in rows if b["code"] == "Basilisk" and not b["ref"] and not b.get("failed")
               and b["error"] <= SLACK * f["error"]]
@@ -182,12 +173,12 @@ def main(argv=None) -> int:
     ap.add_argument("--flexfmu-cli", default=shutil.which("flexfmu") or str(Path(sys.executable).with_name("flexfmu")))
     ap.add_argument("--flex-rtols", nargs="*", default=["1e-7", "1e-8", "1e-9", "1e-10", "1e-11"])
     ap.add_argument("--scipy-rtols", nargs="*", default=["1e-9"], help="engine python (slow: the Python equations)")
-    ap.add_argument("--whatif-rtols", nargs="*", default=[],
-                    help="also time whatif_no_scipy.py (flexfmu without scipy imports) at these rtols")
     ap.add_argument("--cli", action="store_true", help="also time the flexfmu simulate command")
     ap.add_argument("--cli-rtols", nargs="*", default=["1e-8", "1e-9", "1e-10"], help="flexfmu simulate --engine c")
     ap.add_argument("--cli-python-rtols", nargs="*", default=[], help="flexfmu simulate --engine python")
     ap.add_argument("--families", nargs="+", choices=("flexfmu", "basilisk"), default=["flexfmu", "basilisk"])
+    ap.add_argument("--tasks", nargs="*", default=["0.1", "0.5"],
+                    help="Basilisk task periods [s] of the RKF78 runs (each must divide --interval)")
     ap.add_argument("--rkf78-rtols", nargs="*", default=["1e-8", "1e-9", "1e-10", "1e-11", "1e-12"])
     ap.add_argument("--rkf45-rtols", nargs="*", default=["1e-10", "1e-11", "1e-12"])
     ap.add_argument("--rk4-steps", nargs="*", default=["0.02", "0.01", "0.005"])
