@@ -7,13 +7,17 @@ Measures, on this machine:
     the reference flexfmu.dynamics.eom.derivative (the Python path, used when
     the core is not available), in the same run;
   * wall time of `flexfmu simulate sfu --stop-time 2700` (0.5 orbit, in-plane
-    symmetric deployment 3 -> 9.7 m in 600 s), end to end as a user runs it, and
+    symmetric deployment 3 -> 9.7 m in 600 s) and of the same with
+    `--interval 0.02`, end to end as a user runs it (bytecode cached:
+    _procenv.py), and
     of the bare interpreter importing flexfmu.cli (what dominates a short run).
 Budgets (issue 10): one right-hand side sfu <= 2 us, pmc <= 10 us in C
-(benchmarks/bench_native.py also times the C loop alone); simulate <= 1 s.
+(benchmarks/bench_native.py also times the C loop alone); simulate <= 1 s,
+with --interval 0.02 <= 1.5 s.
 """
 from __future__ import annotations
 
+import os
 import statistics
 import subprocess
 import sys
@@ -27,6 +31,9 @@ from flexfmu.config import load_spacecraft
 from flexfmu.dynamics.eom import Inputs, derivative
 from flexfmu.dynamics.structure import build
 from flexfmu.simulate import initial_state
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _procenv import user_env  # noqa: E402  (children run as a user's: bytecode cached)
 
 
 def _median_us(fn, calls: int, repeats: int = 7) -> float:
@@ -64,7 +71,7 @@ def rhs_times(name: str, t: float) -> tuple[float, float, float, int, int]:
 
 def wall(cmd: list[str]) -> float:
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=user_env())
     return time.perf_counter() - t0
 
 
@@ -76,15 +83,18 @@ def main() -> None:
         print(f"rhs {name:4s}: C {c_us:6.2f} us, reference eom {py_us:7.1f} us (x{py_us / c_us:.0f}) per evaluation "
               f"(n = {n} coordinates, {npts} quadrature points; budget {budget:g} us in C); "
               f"max |C - eom| / max |eom| = {diff:.1e}")
-    runs = []
-    for _ in range(3):
+    def simulate_wall(*extra: str) -> float:
         with tempfile.TemporaryDirectory() as d:          # a new folder per run: simulate keeps old results
-            runs.append(wall([sys.executable, "-m", "flexfmu.cli", "simulate", "sfu", "--stop-time", "2700",
-                              "--out", d]))
-    imports = [wall([sys.executable, "-c", "import flexfmu.cli"]) for _ in range(3)]
-    print(f"simulate sfu 0.5 orbit deployment: {statistics.median(runs):.2f} s wall (median of 3; budget 1 s); "
-          f"interpreter + import flexfmu.cli alone: {statistics.median(imports):.2f} s")
+            return wall([sys.executable, "-m", "flexfmu.cli", "simulate", "sfu", "--stop-time", "2700",
+                         "--out", d, *extra])
 
+    simulate_wall()                                       # warm-up: the bytecode cache, the core's compile
+    runs = [simulate_wall() for _ in range(5)]
+    fine = [simulate_wall("--interval", "0.02") for _ in range(3)]
+    imports = [wall([sys.executable, "-c", "import flexfmu.cli"]) for _ in range(3)]
+    print(f"simulate sfu 0.5 orbit deployment: {statistics.median(runs):.2f} s wall (median of 5; budget 1 s); "
+          f"with --interval 0.02 (135,001 rows of results.csv): {statistics.median(fine):.2f} s (median of 3; "
+          f"budget 1.5 s); interpreter + import flexfmu.cli alone: {statistics.median(imports):.2f} s")
 
 if __name__ == "__main__":
     main()

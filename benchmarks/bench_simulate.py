@@ -25,6 +25,10 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _procenv import user_env  # noqa: E402  (children run as a user's: bytecode cached)
 
 STOP = 2700.0
 FINE = 0.02
@@ -86,9 +90,11 @@ def in_process(repeat: int, scipy_fine: bool) -> dict:
 
 def process(kind: str, interval: str, repeat: int) -> float:
     walls = []
+    cmd = [sys.executable, "-c", SCRIPT, kind, interval]
+    subprocess.run(cmd, check=True, capture_output=True, text=True, env=user_env())      # warm-up
     for _ in range(repeat):
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", SCRIPT, kind, interval], check=True, capture_output=True, text=True)
+        subprocess.run(cmd, check=True, capture_output=True, text=True, env=user_env())
         walls.append(time.perf_counter() - t0)
     return _median(walls)
 

@@ -8,7 +8,8 @@ for both codes) timed from spawn to exit, as ``time`` does: wall [s] and CPU
 (user + sys of the child) [s], and the integration alone as each script
 reports it (flexfmu: SimulationResult.wall_time; Basilisk: ExecuteSimulation),
 medians over ``--repeat`` runs after ``--warmup`` untimed ones (the C core
-compiles on first use after its sources change).  The error of a run is the
+compiles on first use after its sources change, Python writes the modules'
+bytecode cache: children run without PYTHONDONTWRITEBYTECODE, see ../_procenv.py).  The error of a run is the
 largest |theta - theta_ref| over both hinge angles and all samples (every
 ``--interval`` s), against the same code's own converged run:
 
@@ -40,6 +41,9 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+from _procenv import user_env  # noqa: E402  (children run as a user's: bytecode cached)
+
 TOML = HERE / "hub_two_panels.toml"
 SLACK = 1.1                # "equal accuracy": Basilisk's error at most this factor above flexfmu's
 CASES = {"orbit": dict(stop=540.0, flex=[], cli=[], bsk=[]),
@@ -55,7 +59,7 @@ def timed(cmd: list[str]) -> tuple[float, float, float]:
     integration alone as the script reports it (NaN when it does not); raises on failure."""
     r0 = os.times()
     t0 = time.perf_counter()
-    r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=user_env())
     wall = time.perf_counter() - t0
     r1 = os.times()
     if r.returncode != 0:

@@ -393,23 +393,24 @@ class CsvWriter:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.rows = 0
-        self._f = self.path.open("w", newline="")
-        self._write_rows([["time"] + list(names)])
-
-    def _write_rows(self, rows) -> None:
+        self._f = self.path.open("wb")
         buf = io.StringIO()
-        csv.writer(buf).writerows(rows)
-        self._f.write(buf.getvalue())           # one write per chunk: no half rows on a crash
+        csv.writer(buf).writerow(["time"] + list(names))
+        self._f.write(buf.getvalue().encode("utf-8"))
         self._f.flush()
 
     def write(self, t: np.ndarray, y: np.ndarray) -> None:
         """Append rows (time [s], outputs); usable as ``simulate(..., sink=writer.write)``.
-        Shortest round-trip repr of every value, as csv.writer would write it, in one join
-        (half the time of csv.writer over per-value repr calls)."""
+        Each value in digits that read back to the same double, laid out as ``repr`` (and
+        csv.writer) would, and repr's digits in all but ~0.1 % of values; formatted by the
+        compiled core when it is there (``native/textout.py``: 60 ns a value against 600 ns
+        for ``repr``)."""
         if len(t) == 0:
             return
-        rows = np.column_stack([np.asarray(t, float), np.asarray(y, float).reshape(len(t), -1)]).tolist()
-        self._f.write("".join(",".join(map(repr, r)) + "\r\n" for r in rows))
+        from .native.textout import csv_rows
+
+        table = np.column_stack([np.asarray(t, float), np.asarray(y, float).reshape(len(t), -1)])
+        self._f.write(csv_rows(table))
         self._f.flush()                           # one write per chunk: no half rows on a crash
         self.rows += len(t)
 

@@ -150,6 +150,14 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.fp_jump.restype = ctypes.c_int
     lib.fp_message.argtypes = [P]
     lib.fp_message.restype = ctypes.c_char_p
+    lib.ft_format_double.argtypes = [ctypes.c_double, P]
+    lib.ft_format_double.restype = ctypes.c_int
+    lib.ft_csv_rows.argtypes = [P, I64, I64, P, I64]
+    lib.ft_csv_rows.restype = I64
+    lib.ft_csv_capacity.argtypes = [I64, I64]
+    lib.ft_csv_capacity.restype = I64
+    lib.ft_cached_power.argtypes = [ctypes.c_int, P, P]
+    lib.ft_cached_power.restype = ctypes.c_int
     return lib
 
 

@@ -24,9 +24,9 @@ import tempfile
 HERE = os.path.dirname(os.path.abspath(__file__))
 SRC_DIR = os.path.join(HERE, "c")
 #: the translation units of the library: equations and outputs, the DOP853 integrator, the
-#: integration loop of one chunk
-SOURCES = ("flexcore.c", "dop853.c", "propagate.c")
-HEADERS = ("flexcore.h", "dop853.h", "propagate.h")
+#: integration loop of one chunk, results as text (CSV rows)
+SOURCES = ("flexcore.c", "dop853.c", "propagate.c", "textout.c")
+HEADERS = ("flexcore.h", "dop853.h", "propagate.h", "textout.h")
 #: where ``pip install`` puts the prebuilt library, inside the package
 PREBUILT_DIR = os.path.join(HERE, "_lib")
 
