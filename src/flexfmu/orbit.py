@@ -448,3 +448,63 @@ class KeplerOrbit:
         r = np.stack([R * c, R * s, zero], axis=-1)
         v = (self.mu / self._h) * np.stack([-s, self.e + c, zero], axis=-1)
         return r, v
+
+
+# --------------------------------------------------------------------------
+# free flight (issue 14)
+# --------------------------------------------------------------------------
+FREE_RADIUS = 1.0e12
+"""Distance [m] from the Earth at which a free-flying craft's environment models (drag,
+magnetic field, eclipse) are evaluated: far beyond every field (docs/model.md "Free flight")."""
+
+
+@dataclass(frozen=True, slots=True)
+class FreeFlight(KeplerOrbit):
+    """Free flight: no orbit, no gravity field, an inertial reference frame.
+
+    The orbital frame O of the equations stays where it is at t = 0 (theta = nu0,
+    theta_dot = 0, theta_ddot = 0, mu / R^3 = 0 at every time), so the libration angles
+    and the quaternion q_OB are the attitude relative to an inertial frame.  ``a`` [m] is
+    only the (fixed) distance from the Earth at which environment models are evaluated;
+    e and mu must be 0.  Every consumer of a KeplerOrbit (the Python and the C drivers,
+    the FMUs) reads the constants cached here, so no code path needs a special case."""
+
+    def __post_init__(self):
+        a, e, nu0, mu = (float(getattr(self, k)) for k in ("a", "e", "nu0", "mu"))
+        problems = []
+        if not (math.isfinite(a) and a > 0.0):
+            problems.append(f"a must be finite and > 0 m, got {self.a!r}")
+        if e != 0.0 or mu != 0.0:
+            problems.append(f"e and mu must be 0 in free flight, got e = {self.e!r}, mu = {self.mu!r}")
+        if not math.isfinite(nu0):
+            problems.append(f"true anomaly nu0 must be finite (rad), got {self.nu0!r}")
+        if problems:
+            raise OrbitError("invalid FreeFlight: " + "; ".join(problems))
+        setter = object.__setattr__
+        for name, value in (("a", a), ("e", 0.0), ("nu0", nu0), ("mu", 0.0), ("_n", 0.0), ("_p", a),
+                            ("_h", 0.0), ("_M0", nu0), ("_mu_h_e", 0.0), ("_beta", (0.0, 1.0)),
+                            ("_circ", (0.0, a, 0.0))):
+            setter(self, name, value)
+
+    @classmethod
+    def inertial(cls, radius: float = FREE_RADIUS) -> "FreeFlight":
+        return cls(radius, 0.0, 0.0, 0.0)
+
+    @property
+    def period(self) -> float:
+        """No orbit: infinite [s]."""
+        return math.inf
+
+    def state(self, t) -> OrbitState:
+        t = _check_finite("time t", t)
+        z = np.zeros_like(np.asarray(t, float))
+        fields = (z + self.nu0, z, z, z + self.a, z, z)
+        if z.ndim == 0:
+            return OrbitState(*(float(f) for f in fields))
+        return OrbitState(*fields)
+
+    def position_velocity(self, t):
+        """Fixed position a (cos nu0, sin nu0, 0) [m], zero velocity."""
+        z = np.zeros_like(np.asarray(t, float))
+        r = np.stack([z + self.a * math.cos(self.nu0), z + self.a * math.sin(self.nu0), z], axis=-1)
+        return r, np.zeros_like(r)

@@ -144,6 +144,7 @@ class Propagator:
             raise ValueError(f"Propagator: {err.value.decode()}")
         self._p = handle
         self.orbit = None
+        self.loads = None
         if orbit is not None:
             self.set_orbit(orbit)
         if convention not in native.FP_CONVENTIONS:
@@ -183,6 +184,18 @@ class Propagator:
         out = np.zeros(4)
         self._lib.fp_orbit_state(ctypes.addressof(self._orbit_c), float(t), out.ctypes.data)
         return tuple(float(v) for v in out)
+
+    def set_loads(self, loads) -> None:
+        """Evaluate the environment and actuator loads ``loads`` (a :class:`flexfmu.loads.native.NativeLoads`,
+        kept alive here; None: none) in every right-hand side and output; the C loop sets their orbit
+        state at each time of calls on the orbit."""
+        from .loads.native import _lib
+
+        if loads is not None and self.orbit is not None:
+            loads.set_orbit(self.orbit)
+        if _lib().fp_set_loads(self._p, loads.address if loads is not None else None) != native.FP_OK:
+            self._fail("set_loads")
+        self.loads = loads
 
     def set_tumble(self, limit: Optional[float], axes: Sequence[str] = ("pitch", "roll")) -> None:
         """Tumble limit [rad] on ``axes`` (of "pitch", "roll", "yaw"); None: no limit."""
@@ -408,6 +421,9 @@ def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
     Y = np.empty((t_out.size, prop.n_outputs))
     X = np.empty((t_out.size, prop.size))
     load_breaks = set(sched.breaks(stop_time)) if sched is not None else set()
+    env = _environment(prop, orbit)                  # [[environment]] / [[actuators]] of the spacecraft
+    if env is not None:
+        load_breaks |= set(env.environment.breaks(stop_time))
     edges = chunk_edges([b for b, _ in prop.breakpoints] + sorted(load_breaks), stop_time, chunks)
     status, message, t_reached, done, n_rhs, failures = 0, "completed", 0.0, 0, 0, 0
     wall0 = _time.perf_counter()
@@ -424,6 +440,8 @@ def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
             k1 = int(np.searchsorted(t_out, b, side="left" if b in load_breaks else "right"))
             if sched is not None and not sched.piecewise_constant:
                 prop.set_input_rates(a, *sched.rates_on(a, b))
+            if env is not None:                      # schedules (thrusters) are constant on a chunk
+                env.set_inputs(env.environment.inputs_at(a))
             r = prop.advance(x, a, b, u if sched is None else sched.inputs_on(a, b), sample_times=t_out[done:k1], out=Y[done:k1], states_out=X[done:k1],
                              end_jump=not last)           # simulate keeps the state before a jump at stop_time
             n_rhs += r.stats.nfev + r.stats.output_evals
@@ -454,6 +472,21 @@ def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
         message = f"completed with {len(warnings_)} warning{'s' if len(warnings_) > 1 else ''}"
     return SimulationResult(t_out[:done].copy(), Y[:done], prop.names, prop.units, X[:done], status, message,
                             _time.perf_counter() - wall0, n_rhs, warnings_, t_reached, t_out.size)
+
+
+def _environment(prop: Propagator, orbit: KeplerOrbit):
+    """The spacecraft's environment and actuator loads (flexfmu.loads.registry), compiled and set on
+    ``prop``; None without any."""
+    from .loads import registry
+
+    env = registry.resolve(prop.model)
+    if env is None:
+        return None
+    from .loads.native import NativeLoads
+
+    loads = NativeLoads(env, orbit)
+    prop.set_loads(loads)
+    return loads
 
 
 def _load_schedule(model: SystemModel, loads, u: Inputs):

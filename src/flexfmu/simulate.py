@@ -219,14 +219,46 @@ def start_run(model: SystemModel, orbit: KeplerOrbit, x0, stop_time: float, dt: 
     return x, sample_times(stop_time, dt), warnings_, note
 
 
+OMEGA_REF = 1e-3     # rad/s: the rate scale of the attitude (its rates' tolerance is atol x OMEGA_REF)
+RESOLUTION = 1e-3    # the floor of a coordinate's tolerance, x atol [m or rad]: 1e-15 at the default atol
+
+
 def absolute_tolerances(model: SystemModel, atol: float = 1e-12) -> np.ndarray:
-    """Per-component absolute tolerances: quaternion and rates at ``atol``,
-    elastic coordinates at ``atol * 100`` (metres; their velocities likewise)."""
+    """Per-component absolute tolerances, each scaled with its coordinate's physical size
+    (docs/model.md "Integration"): ``atol`` [rad] on the quaternion, and every other
+    component's bound carries the same energy as the attitude rate's,
+    eps^2 = J_mean (atol OMEGA_REF)^2, in the mass and stiffness of the initial state:
+
+        omega_a: eps / sqrt(J_aa) [rad/s];  p_k: eps / sqrt(K_kk) [m or rad], at least
+        atol x RESOLUTION;  p_dot_k: p_k omega_k (= eps / sqrt(M_kk) above the floor), with
+        omega_k = sqrt(K_kk / M_kk) (OMEGA_REF for a coordinate without stiffness);
+        wheel speeds: eps / sqrt(J_w).
+
+    So a bending coordinate (tip metres) of a light, stiff member gets a tight bound and
+    one of a heavy, soft member a loose one, instead of one figure for all of them."""
+    from .dynamics.eom import kinematics, mass_terms, stiffness_damping
+
     lay = model.layout
-    a = np.full(lay.size, atol)
-    a[lay.omega] = atol * 1e-2
-    a[lay.p] = atol * 1e2
-    a[lay.p_dot] = atol * 1e2
+    n = lay.n
+    a = np.full(lay.size, float(atol))
+    lengths = lengths_at(model, 0.0) if model.deploying else None
+    p0 = model.p0 if model.p0 is not None else np.zeros(n)
+    mt = mass_terms(model, kinematics(model, 0.0, p0, np.zeros(n), lengths))
+    J_aa = np.clip(np.diag(mt.J), 1e-300, None)
+    eps = float(atol) * OMEGA_REF * math.sqrt(float(J_aa.mean()))
+    a[lay.omega] = eps / np.sqrt(J_aa)
+    if n:
+        M_kk = np.clip(np.diag(mt.M_pp), 1e-300, None)
+        K, _ = stiffness_damping(model, lengths[0] if lengths is not None else None)
+        w_k = np.sqrt(np.clip(np.diag(K), 0.0, None) / M_kk)
+        w_k = np.where(w_k > 0.0, w_k, OMEGA_REF)
+        # a stiff coordinate's bound eps / sqrt(K_kk) falls below the round-off of its quasi-static
+        # value (a 3 kHz mode: 2e-17 m), where no step passes the error test: floored at RESOLUTION,
+        # and its rate's bound is that of an oscillation of that size, p_k x omega_k
+        a[lay.p] = np.maximum(eps / np.sqrt(M_kk) / w_k, float(atol) * RESOLUTION)
+        a[lay.p_dot] = a[lay.p] * w_k
+    if lay.n_wheels:
+        a[lay.wheels] = eps / np.sqrt(np.clip(np.asarray(model.wheel_J, float), 1e-300, None))
     return a
 
 
@@ -519,6 +551,10 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
         return simulate_native(model, orbit, stop_time, output_interval=output_interval, rtol=rtol, atol=atol,
                                inputs=inputs, x0=x0, progress=progress, sink=sink, should_stop=should_stop,
                                warn=warn, loads=sched.loads if sched is not None else ())
+    sc = model.spacecraft
+    if getattr(sc, "environment", ()) or getattr(sc, "actuators", ()):     # flexfmu.loads.registry
+        raise ValueError(f"{sc.name}: [[environment]] / [[actuators]] loads are evaluated in the compiled core only "
+                         f"(engine 'c', method DOP853); got engine {engine!r}, method {method!r}")
     stop_time, dt = check_times(stop_time, output_interval)
     solver_cls, rtol, notes = check_solver(method, rtol, atol)
     u = inputs if inputs is not None else Inputs.zero(model)

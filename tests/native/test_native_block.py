@@ -135,7 +135,7 @@ CASES = {
     "deploy-xi-outside": (True, _set_row("group", "off_xi", -1, kind=blk.GROUP_DEPLOY), "table off_xi [-1"),
     "dep-par-outside": (False, _set_row("dep", "off_par", lambda row, b: b.dv.size - 3), "deploying member 0: table off_par"),
     "dep-Khat-outside": (False, _set_row("dep", "off_Khat", 10 ** 8), "deploying member 0: table off_Khat"),
-    "probe-k": (False, _set_probe(0, 99), "probe 0: k = 99 outside [0, n = 3]"),
+    "probe-k": (False, _set_probe(0, 99), "probe 0: k = 99 outside [0, n_u = 3]"),
     "probe-data-outside": (False, _set_probe(2, 10 ** 8), "probe 0: table off_data [100000000"),
     "outputs-count": (False, _set("n_outputs", 3), "n_outputs 3 is not 30 + 2 n"),
     "dgram-member": (False, _set_row("group", "member", 3, kind=blk.GROUP_DGRAM), "member 3 is not a deploying member"),

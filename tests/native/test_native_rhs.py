@@ -74,13 +74,23 @@ def test_per_point_groups(gravity, deploy):
 
 
 def test_group_kinds_of_the_matrix():
-    """Stiffening gives Gram groups (second-order field), no stiffening moment groups; deploying
+    """Stiffening gives Gram groups (second-order field), no stiffening moment groups, except
+    the hinged member B3, whose exact rotation is second order in the field coordinates
+    (sin, 1 - cos of the hinge angle times the parent's and its own coordinates); deploying
     members Gram groups of their own."""
     kinds = lambda m: {g[0] for g in native.pack(m).groups}
-    assert kinds(build(tree(True, True, False))) == {native.block.GROUP_GRAM}
-    assert kinds(build(tree(False, True, False))) == {native.block.GROUP_LINEAR}
-    assert kinds(build(tree(True, True, True))) == {native.block.GROUP_GRAM, native.block.GROUP_DGRAM}
-    assert kinds(build(tree(False, True, True))) == {native.block.GROUP_LINEAR, native.block.GROUP_DGRAM}
+    G, L, DG = native.block.GROUP_GRAM, native.block.GROUP_LINEAR, native.block.GROUP_DGRAM
+    assert kinds(build(tree(True, True, False))) == {G}
+    linear = build(tree(False, True, False))
+    assert kinds(linear) == {L, G}
+    hinge = linear.layout.index("B3.hinge")
+    gram_k = [g[1] for g in native.pack(linear).groups if g[0] == G]
+    # B3's own (hinge, y1), its parent B2's, the central beam's (B2 hangs from it) and the hinge's 1 - cos
+    local = sum(len(linear.layout.of_member(b)) for b in ("B3", "B2", "Bc")) + 1
+    assert len(gram_k) == 1 and gram_k[0] == local
+    assert hinge in linear.joints
+    assert kinds(build(tree(True, True, True))) == {G, DG}
+    assert kinds(build(tree(False, True, True))) == {L, G, DG}
 
 
 # ------------------------------------------------------------------ joints, plates, taper

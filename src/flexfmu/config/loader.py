@@ -64,13 +64,13 @@ DEFAULT_ORBIT_PERIOD = 5400.0
 # allowed keys of every table (order = order in messages and docs)
 
 TOP_KEYS = ("name", "description", "orientation", "central", "members", "wheels", "points",
-            "orbit", "initial", "options", "system_modes", "loads")
+            "orbit", "initial", "options", "system_modes", "loads", "environment", "actuators")
 SYSTEM_MODES_KEYS = ("stage", "count", "damping_ratio", "element_length", "axes", "initial_modes")
 CENTRAL_KEYS = ("mass", "inertia", "cm", "beam")
 BEAM_KEYS = ("length", "mass_per_length", "EI_y", "EI_z", "modes", "damping_ratio",
              "initial_modes", "initial_tip")
 MEMBER_KEYS = ("name", "parent", "type", "length", "mass_per_length", "mass", "position", "axis",
-               "normal", "width", "EI_y", "EI_z", "GJ", "EA", "polar_inertia_per_length", "modes",
+               "normal", "width", "thickness", "EI_y", "EI_z", "GJ", "EA", "polar_inertia_per_length", "modes",
                "damping_ratio", "boundary", "joint", "deploy", "rigid_below",
                "initial_modes", "initial_tip", "shape_functions")
 MODES_KEYS = ("y", "z", "torsion", "axial")
@@ -80,7 +80,7 @@ JOINT_KEYS = ("type", "axis", "stiffness", "damping", "initial", "initial_rate")
 DEPLOY_KEYS = ("from", "to", "duration", "velocity", "start", "acceleration", "enabled")
 WHEEL_KEYS = ("name", "axis", "inertia", "speed", "mode")
 POINT_KEYS = ("name", "member", "position")
-ORBIT_KEYS = ("period", "altitude", "a", "eccentricity", "true_anomaly", "body_radius")
+ORBIT_KEYS = ("type", "period", "altitude", "a", "eccentricity", "true_anomaly", "body_radius")
 ORBIT_SIZE_KEYS = ("period", "altitude", "a")
 INITIAL_KEYS = ("pitch", "roll", "yaw", "pitch_rate", "roll_rate", "yaw_rate")
 OPTIONS_KEYS = ("stiffening", "gravity", "quadrature")
@@ -298,11 +298,15 @@ def _apply_one(raw: dict, name: str, value: Any) -> tuple[list[str], list[str]]:
         orbit = raw.get("orbit")
         if orbit is None:
             orbit = raw["orbit"] = {"period": DEFAULT_ORBIT_PERIOD}
+        elif orbit == "none":                       # free flight, as a table
+            orbit = raw["orbit"] = {"type": "free"}
         elif not isinstance(orbit, dict):
             raise _BadOverride(f"cannot apply {name!r}: orbit is not a table")
         if parts[1] in ORBIT_SIZE_KEYS and value is not None:
             for k in ORBIT_SIZE_KEYS:  # the size is given one way only
                 orbit.pop(k, None)
+        if parts[1] == "type" and value == "free":
+            orbit.clear()              # free flight has no orbit elements (switching to it drops them)
         _set(orbit, parts[1], value)
         return [name], created
     if len(parts) == 2 and parts[0] == "options" and parts[1] in OPTIONS_KEYS:
@@ -721,6 +725,7 @@ def _member(ctx: _Ctx, raw: Any, label: str) -> Optional[Member]:
         axis=t.get("axis", _vec3, (1.0, 0.0, 0.0)),
         normal=t.get("normal", _vec3, (0.0, 0.0, 1.0)),
         width=t.get("width", _number, 0.0),
+        thickness=t.get("thickness", _number, 0.0),
         EI_y=t.get("EI_y", _distribution, None),
         EI_z=t.get("EI_z", _distribution, None),
         GJ=t.get("GJ", _distribution, None),
@@ -740,7 +745,7 @@ def _member(ctx: _Ctx, raw: Any, label: str) -> Optional[Member]:
     if bad & {"length", "type", "rigid_below", "mass_per_length", "joint"}:
         bad.add("deploy")  # the deployment checks used stand-ins
     if "type" in bad:
-        bad |= {"width", "modes", "initial_tip", "initial_modes"}  # checks that depend on the type
+        bad |= {"width", "thickness", "modes", "initial_tip", "initial_modes"}  # checks that depend on the type
     if "length" in bad:
         bad |= {"initial_tip", "initial_modes", "rigid_below"}    # bounds relative to the length
     if "modes" in bad:
@@ -817,8 +822,22 @@ def _point(ctx: _Ctx, raw: Any, label: str) -> Optional[Point]:
 
 
 def _orbit(v, ctx: _Ctx, path: str) -> OrbitSpec:
+    if isinstance(v, str):
+        if v == "none":                    # free flight
+            return OrbitSpec(type="free")
+        ctx.add(path, f"must be a table ([orbit]) or the string \"none\" (free flight), got string {v!r}")
+        raise _Reported
     t = _Table(ctx, v, path, ORBIT_KEYS)
+    kind = t.get("type", _string, "kepler")
+    if kind == "free":
+        given = [k for k in ORBIT_KEYS if k != "type" and t.has(k)]
+        for k in given:                    # refused, not ignored
+            ctx.add(t.key(k), "does not apply in free flight (type = \"free\" has no orbit; it would be ignored)")
+        if given or t.bad:
+            raise _Reported
+        return OrbitSpec(type="free")
     kw = {k: t.get(k, _number, None) for k in ORBIT_SIZE_KEYS}
+    kw["type"] = kind
     kw["eccentricity"] = t.get("eccentricity", _number, 0.0)
     kw["true_anomaly"] = t.get("true_anomaly", _number, 0.0)
     kw["body_radius"] = t.get("body_radius", _number, R_EARTH)
@@ -954,6 +973,20 @@ def _loads(ctx: _Ctx, raw: list) -> list:
     return out
 
 
+def _env_loads(ctx: _Ctx, top: "_Table", table: str) -> list:
+    """The [[environment]] / [[actuators]] tables as load descriptions (flexfmu.loads.registry;
+    problems under 'environment[i]' / 'actuators[i]'); bad ones left out."""
+    from ..loads.registry import from_mapping
+
+    out = []
+    for i, d in enumerate(_array_of_tables(ctx, top, table)):
+        try:
+            out.append(from_mapping(d, f"{table}[{i}]", table))
+        except ConfigError as e:
+            ctx.problems.extend(e.problems)
+    return out
+
+
 def _load_coordinates(ctx: _Ctx, spacecraft: Spacecraft) -> None:
     """Unknown coordinates of the loads (key 'loads[i].coordinate', with a did-you-mean): the
     coordinate names come from the built model, so it is built only when a load names one."""
@@ -1012,6 +1045,8 @@ def _build_spacecraft(raw: Any, file: str, overrides: Optional[Mapping[str, Any]
     else:
         orbit = OrbitSpec(period=DEFAULT_ORBIT_PERIOD, body_radius=R_EARTH)
     loads = _loads(ctx, _array_of_tables(ctx, top, "loads"))
+    environment = _env_loads(ctx, top, "environment")
+    actuators = _env_loads(ctx, top, "actuators")
     initial = top.get("initial", _initial, Initial())
     options = top.get("options", _options(top.has("system_modes")), Options(stiffening=not top.has("system_modes")))
 
@@ -1025,7 +1060,8 @@ def _build_spacecraft(raw: Any, file: str, overrides: Optional[Mapping[str, Any]
             spacecraft = Spacecraft(name=name, central=central, members=tuple(members), wheels=tuple(wheels),
                                     points=tuple(points), orbit=orbit, initial=initial, options=options,
                                     orientation=orientation, description=description,
-                                    system_modes=system_modes, loads=tuple(loads))
+                                    system_modes=system_modes, loads=tuple(loads),
+                                    environment=tuple(environment), actuators=tuple(actuators))
             _load_coordinates(ctx, spacecraft)
         except ConfigError as e:
             labels = {"members": m_labels, "wheels": w_labels, "points": p_labels}

@@ -277,8 +277,11 @@ class Member:
     where it is extruded along the member axis, see docs/model.md).
     ``mass_per_length`` [kg/m]; ``EI_y``/``EI_z`` [N m^2] the flexural
     rigidity for deflection along member y / z; ``GJ`` [N m^2] torsional and
-    ``EA`` [N] axial stiffness; ``width`` [m] of a plate (its mass spread
-    across y); ``damping_ratio`` modal damping of its elastic modes.
+    ``EA`` [N] axial stiffness; ``width`` [m] of a plate or a rigid member
+    (its mass spread across member y) and ``thickness`` [m] of a rigid member
+    (spread across member z): a rigid member is then a uniform box with the full
+    inertia m (L^2, w^2, t^2)/12; ``damping_ratio`` modal damping of its elastic
+    modes.
     """
 
     name: str
@@ -290,6 +293,7 @@ class Member:
     axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
     normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
     width: float = 0.0
+    thickness: float = 0.0
     EI_y: Optional[Distribution] = None
     EI_z: Optional[Distribution] = None
     GJ: Optional[Distribution] = None
@@ -318,6 +322,7 @@ class Member:
         c.check(self.type in MEMBER_TYPES, "type", f"must be one of {MEMBER_TYPES}, got {self.type!r}")
         _positive(c, "length", self.length)
         _positive(c, "width", self.width, allow_zero=True)
+        _positive(c, "thickness", self.thickness, allow_zero=True)
         _vec3(c, "position", self.position)
         ax_ok = _vec3(c, "axis", self.axis) and c.check(math.hypot(*self.axis) > 0, "axis", "must not be zero")
         nm_ok = _vec3(c, "normal", self.normal) and c.check(math.hypot(*self.normal) > 0, "normal", "must not be zero")
@@ -339,9 +344,16 @@ class Member:
                 self.polar_inertia_per_length is not None and max(self.polar_inertia_per_length.values) > 0):
             c.add("modes.torsion", "torsion needs a plate width > 0 or a polar_inertia_per_length > 0 "
                   "(else the twist has no inertia)")
-        if self.type in ("rigid", "beam") and _finite(self.width) and self.width > 0:
-            c.add("width", f"= {self.width!r} m applies to plates only (a {self.type}'s cross-section has no "
-                  "width; use polar_inertia_per_length for a beam's rotary inertia)")
+        if self.type == "beam" and _finite(self.width) and self.width > 0:
+            c.add("width", f"= {self.width!r} m applies to plates only and to rigid members (a beam's "
+                  "cross-section has no width; use polar_inertia_per_length for a beam's rotary inertia)")
+        if self.type != "rigid" and _finite(self.thickness) and self.thickness > 0:
+            c.add("thickness", f"= {self.thickness!r} m applies to rigid members only (a {self.type} is thin: "
+                  "its cross-section inertia is polar_inertia_per_length or a plate's width)")
+        if self.type == "rigid" and self.polar_inertia_per_length is not None and (
+                (_finite(self.width) and self.width > 0) or (_finite(self.thickness) and self.thickness > 0)):
+            c.add("polar_inertia_per_length", "give a rigid member's cross-section either as width/thickness "
+                  "or as polar_inertia_per_length, not both")
         if flexible and self.modes.total and max(self.mass_per_length.values) <= 0:
             c.add("mass_per_length", f"a flexible member with {self.modes.total} mode(s) needs mass "
                   "(> 0; its modal mass matrix would be singular)")
@@ -523,7 +535,12 @@ class OrbitSpec:
     at t = 0 [rad].  ``body_radius`` [m] is the central body's surface: the
     perigee radius a (1 - e) must lie above it.  None (the default of the
     dataclass) skips that check, a bare point-mass field such as the short test
-    orbits; description files default to the Earth's R_EARTH = 6378137 m."""
+    orbits; description files default to the Earth's R_EARTH = 6378137 m.
+
+    ``type = "free"``: free flight (``orbit = "none"`` in a file): no orbit and no
+    gravity gradient, the reference frame O inertial (the orbital frame frozen at
+    t = 0), so the libration angles are relative to inertial space; no other key
+    applies (docs/model.md "Free flight")."""
 
     period: Optional[float] = None
     altitude: Optional[float] = None
@@ -531,9 +548,22 @@ class OrbitSpec:
     eccentricity: float = 0.0
     true_anomaly: float = 0.0
     body_radius: Optional[float] = None
+    type: str = "kepler"
 
     def __post_init__(self):
         c = Collector()
+        if self.type == "free":
+            for k in ("period", "altitude", "a", "body_radius"):
+                if getattr(self, k) is not None:
+                    c.add(k, f"= {getattr(self, k)!r} does not apply in free flight (type = 'free' has no orbit; "
+                          "it would be ignored)")
+            for k in ("eccentricity", "true_anomaly"):
+                if getattr(self, k) != 0.0:
+                    c.add(k, f"= {getattr(self, k)!r} does not apply in free flight (type = 'free' has no orbit; "
+                          "it would be ignored)")
+            c.raise_if_any()
+            return
+        c.check(self.type == "kepler", "type", f"must be 'kepler' (an orbit) or 'free' (free flight), got {self.type!r}")
         given = [k for k in ("period", "altitude", "a") if getattr(self, k) is not None]
         if len(given) != 1:
             c.add("", f"give exactly one of period, altitude, a (got {given or 'none'})")
@@ -555,8 +585,18 @@ class OrbitSpec:
                                     if self.body_radius == R_EARTH else ""))
         c.raise_if_any()
 
+    @property
+    def free(self) -> bool:
+        """True for free flight (no orbit)."""
+        return self.type == "free"
+
     def semi_major_axis(self) -> float:
-        """a [m] from whichever of period, altitude, a is given."""
+        """a [m] from whichever of period, altitude, a is given (free flight: the fixed
+        distance flexfmu.orbit.FREE_RADIUS)."""
+        if self.free:
+            from ..orbit import FREE_RADIUS
+
+            return FREE_RADIUS
         if self.period is not None:
             x = self.period / (2 * math.pi)
             return (MU_EARTH * x * x) ** (1 / 3)       # x * x, not x ** 2: inf, not OverflowError
@@ -565,7 +605,10 @@ class OrbitSpec:
         return self.a
 
     def to_orbit(self):
-        from ..orbit import KeplerOrbit
+        from ..orbit import FreeFlight, KeplerOrbit
+
+        if self.free:
+            return FreeFlight.inertial()
 
         return KeplerOrbit(a=self.semi_major_axis(), e=self.eccentricity, nu0=self.true_anomaly)
 
@@ -669,6 +712,8 @@ class Spacecraft:
     description: str = ""
     system_modes: Optional[SystemModes] = None
     loads: tuple = ()
+    environment: tuple = ()     # [[environment]]: flexfmu.loads.registry ENVIRONMENT descriptions (srp, drag, ...)
+    actuators: tuple = ()       # [[actuators]]: flexfmu.loads.registry ACTUATORS descriptions (thruster)
 
     def __post_init__(self):
         c = Collector()
@@ -733,6 +778,12 @@ class Spacecraft:
                       "supported (their geometry would stay at the initial length)")
             elif p.member == CENTRAL or self._hangs_from_central(by_name[p.member], by_name):
                 self._on_elastic_line(c, f"points[{i}].position", p.member, p.position, by_name)
+        if self.environment or self.actuators:      # environment and actuator loads (flexfmu.loads.registry)
+            from ..loads.registry import check_in
+
+            object.__setattr__(self, "environment", tuple(self.environment))
+            object.__setattr__(self, "actuators", tuple(self.actuators))
+            check_in(self, c)
         c.raise_if_any()
 
     @staticmethod

@@ -74,19 +74,61 @@ def lengths_at(model: SystemModel, t: float):
     return l, ld, ldd
 
 
-def _static_kinematics(ps, p, pd):
-    rho = ps.rho0 + ps.Phi @ p
+class FieldCoordinates(NamedTuple):
+    """The coordinates u of the static point tables (structure.PointSet) at (p, p_dot):
+    u = p except, per hinge k = joints[j], u[k] = sin p_k and u[n + j] = 1 - cos p_k
+    (the exact rotation is linear in u).  u_dot = J p_dot with J = du/dp (n_u, n), and
+    u_ddot = J p_ddot + c with c the part at p_ddot = 0 (-sin p_k p_k'^2, cos p_k p_k'^2)."""
+
+    u: np.ndarray
+    u_dot: np.ndarray
+    c: np.ndarray
+    J: np.ndarray
+
+
+def field_coordinates(model: SystemModel, p: np.ndarray, pd: np.ndarray) -> FieldCoordinates:
+    """:class:`FieldCoordinates` of the model at (p, p_dot)."""
+    n = p.shape[0]
+    jt = np.asarray(getattr(model, "joints", ()), int)
+    nu = n + jt.size
+    u = np.concatenate([p, np.zeros(jt.size)])
+    J = np.eye(nu, n)
+    c = np.zeros(nu)
+    th = p[jt]
+    sn, cs = np.sin(th), np.cos(th)
+    u[jt] = sn
+    u[n:] = 1.0 - cs
+    J[jt, jt] = cs
+    J[n + np.arange(jt.size), jt] = sn
+    w2 = pd[jt] ** 2
+    c[jt] = -sn * w2
+    c[n:] = cs * w2
+    return FieldCoordinates(u, J @ pd, c, J)
+
+
+def point_kinematics(ps, fc: FieldCoordinates):
+    """(rho, Psi, v, b) of fixed-geometry points (or probes) ``ps`` at the field coordinates
+    ``fc``: rho = rho0 + Phi u + 1/2 H[u, u], the partial velocities Psi = (Phi + H u) J
+    (over p), v = (Phi + H u) u_dot and the acceleration at p_ddot = 0,
+    b = H[u_dot, u_dot] + (Phi + H u) c."""
+    u, ud = fc.u, fc.u_dot
+    rho = ps.rho0 + ps.Phi @ u
     if ps.H is None:
-        Psi = ps.Phi
-        v = Psi @ pd
+        Psi_u = ps.Phi
         b = np.zeros_like(rho)
     else:
-        Hp = ps.H @ p                       # (N, 3, n)
-        rho = rho + 0.5 * (Hp @ p)
-        Psi = ps.Phi + Hp
-        v = Psi @ pd
-        b = (ps.H @ pd) @ pd                # H[p', p']
-    return rho, Psi, v, b
+        Hu = ps.H @ u
+        rho = rho + 0.5 * (Hu @ u)
+        Psi_u = ps.Phi + Hu
+        b = (ps.H @ ud) @ ud                # H[u', u']
+    v = Psi_u @ ud
+    if fc.J.shape[0] == fc.J.shape[1]:      # no hinge: u = p
+        return rho, Psi_u, v, b
+    return rho, Psi_u @ fc.J, v, b + Psi_u @ fc.c
+
+
+def _static_kinematics(model, ps, p, pd):
+    return point_kinematics(ps, field_coordinates(model, p, pd))
 
 
 def _deploying_kinematics(model: SystemModel, l, ld, ldd, p, pd):
@@ -137,7 +179,7 @@ def kinematics(model: SystemModel, t: float, p: np.ndarray, pd: np.ndarray,
     """Positions, partial velocities, velocities and velocity-dependent
     accelerations of every point at time t [s] (the state's p, p_dot)."""
     ps = model.static
-    rho, Psi, v, b = _static_kinematics(ps, p, pd)
+    rho, Psi, v, b = _static_kinematics(model, ps, p, pd)
     if not model.deploying:
         z = np.zeros((0, 3))
         return Kinematics(ps.m, rho, Psi, v, b, z, z)

@@ -230,6 +230,10 @@ def linearize(model: SystemModel, orbit, t: float = 0.0, xe: Optional[np.ndarray
               u: Optional[np.ndarray] = None, find_equilibrium: bool = True, engine: str = "auto") -> LinearModel:
     """Linear model about ``xe`` (default: the gravity-gradient equilibrium); ``engine``
     the right-hand side used (see :class:`EulerForm`)."""
+    sc = model.spacecraft
+    if getattr(sc, "environment", ()) or getattr(sc, "actuators", ()):     # not silently linearized without them
+        raise ValueError(f"{sc.name}: [[environment]] / [[actuators]] loads (flexfmu.loads.registry) are not "
+                         "linearized: remove them to linearize the structure")
     _, thd, thdd, _, n2 = orbit.state_scalar(t)
     form = EulerForm(model, thd, thdd, n2, t, engine=engine)
     n, nw = form.n, form.nw

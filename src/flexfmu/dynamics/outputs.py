@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .attitude import dcm_to_euler, euler_rate_matrix, quat_to_dcm
-from .eom import Inputs, evaluate
+from .eom import Inputs, evaluate, field_coordinates, point_kinematics
 from .invariants import invariants
 from .structure import SystemModel
 
@@ -118,16 +118,9 @@ def evaluate_outputs(model: SystemModel, t: float, x: np.ndarray, inputs: Inputs
     pdd = xdot[lay.p_dot]
     dyn = [*wdot, *(wdot / MICRO_G)]
     G = n2 * (3.0 * np.outer(oB, oB) - np.eye(3)) if model.gravity else np.zeros((3, 3))
+    fc = field_coordinates(model, p, pd)
     for ps in model.probes.values():
-        rho0, Phi, H = ps.rho0[0], ps.Phi[0], (ps.H[0] if ps.H is not None else None)
-        if H is None:
-            rho, Psi, v, b = rho0 + Phi @ p, Phi, Phi @ pd, np.zeros(3)
-        else:
-            Hp = H @ p
-            rho = rho0 + (Phi + 0.5 * Hp) @ p
-            Psi = Phi + Hp
-            v = Psi @ pd
-            b = (H @ pd) @ pd
+        rho, Psi, v, b = (a[0] for a in point_kinematics(ps, fc))
         a_rel = Psi @ pdd + np.cross(wdot, rho) + b + 2 * np.cross(w, v) + np.cross(w, np.cross(w, rho))
         sf = a_rel + A_c - G @ (rho - mt.r_c)
         dyn += [*(sf / MICRO_G), float(np.linalg.norm(sf) / MICRO_G)]

@@ -97,7 +97,14 @@ def string(r: int, xi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def gauss01(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Gauss-Legendre points and weights on [0, 1] (weights sum to 1)."""
+    """Gauss-Legendre points and weights on [0, 1] (weights sum to 1); fresh arrays."""
+    x, w = _gauss01(int(n))
+    return x.copy(), w.copy()
+
+
+@lru_cache(maxsize=None)
+def _gauss01(n: int) -> tuple[np.ndarray, np.ndarray]:
+    # cached: a build asks for the same few rules hundreds of times (leggauss is 1 ms)
     x, w = np.polynomial.legendre.leggauss(n)
     return 0.5 * (x + 1.0), 0.5 * w
 

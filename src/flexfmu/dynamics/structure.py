@@ -7,12 +7,19 @@ its second-order shape H (3 x n x n) of the displacement field
 
     rho(p) = rho0 + Phi p + 1/2 H[p, p]                                  (1)
 
-(docs/model.md, eq. 1).  Member kinematics compose down the tree: a member's
-root frame inherits, to second order, the translation T, rotation Theta and
-second-order translation H_T of its parent's attachment point; a hinge adds a
-column to Theta and a slider to T.  Deploying members (uniform, on a rigid
-central body) are kept apart because their points are re-weighted with the
-current length l(t) and carry the mass-flow (extrusion) kinematics.
+(docs/model.md, eq. 1).  The field is second order in the *field
+coordinates* u, not in p: u equals p except that a hinge angle theta enters
+as u = sin(theta) and an extra u = 1 - cos(theta) (``SystemModel.joints``),
+so that a hinge turns its member by the exact rotation
+R = I + sin(theta) [a x] + (1 - cos(theta)) [a x]^2, linear in u (no
+foreshortening, no second-order mass on a joint coordinate).  Member
+kinematics compose down the tree: a member's root frame inherits, to second
+order in u, the translation T, second-order translation H_T and rotation
+operator R(u) = I + Om u + 1/2 Om2[u, u] of its parent's attachment point; a
+hinge multiplies R by its rotation, a slider adds a column to T.  Deploying
+members (uniform, on a rigid central body) are kept apart because their
+points are re-weighted with the current length l(t) and carry the mass-flow
+(extrusion) kinematics.
 """
 from __future__ import annotations
 
@@ -33,7 +40,8 @@ E1, E2, E3 = np.eye(3)
 @dataclass(frozen=True)
 class PointSet:
     """Quadrature points with fixed geometry: masses m [kg] (N,), rho0 [m] (N, 3),
-    Phi (N, 3, n) and H (N, 3, n, n) (None: linear field) in B."""
+    Phi (N, 3, n_u) and H (N, 3, n_u, n_u) (None: linear field) in B, over the
+    field coordinates u (n_u = n + number of hinges, see ``SystemModel.joints``)."""
 
     m: np.ndarray
     rho0: np.ndarray
@@ -109,6 +117,14 @@ class SystemModel:
     member_lengths: dict = field(default_factory=dict)  # member -> fixed length or deploying index
     p0: np.ndarray = None              # initial generalized coordinates
     pdot0: np.ndarray = None
+    # hinge coordinates (indices into p, ascending): the static point tables use the field
+    # coordinates u = p except u[k] = sin p[k] and u[n + j] = 1 - cos p[k] for k = joints[j]
+    joints: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+
+    @property
+    def n_u(self) -> int:
+        """Number of field coordinates u of the static point tables."""
+        return self.layout.n + len(self.joints)
 
 
 # --------------------------------------------------------------------------- shapes
@@ -188,20 +204,43 @@ def _branch_shapes(br: _Branch, xi: float, off: np.ndarray, n: int, stiffening: 
     return Psi, Th, H
 
 
-def _compose(T, Th, HT, x0, Psi_o, H_o, stiffening):
-    """First- and second-order shapes of a point at x0 (from the frame root, B)
-    given the frame's (T, Theta, H_T) and the point's own (Psi_o, H_o)."""
-    ThT = Th.T                                          # (n, 3): Theta_k
-    ThxX = _cross(ThT, x0)                              # (n, 3): Theta_k x x0
-    Phi = T + ThxX.T + Psi_o
-    if not stiffening:
-        return Phi, None
-    H = HT + H_o
-    if Th.any():
-        A = _cross(ThT[:, None, :], Psi_o.T[None, :, :])     # (n, n, 3): Theta_k x Psi_l
-        B = _cross(ThT[:, None, :], ThxX[None, :, :])        # (n, n, 3): Theta_k x (Theta_l x x0)
-        H += (A + A.transpose(1, 0, 2) + 0.5 * (B + B.transpose(1, 0, 2))).transpose(2, 0, 1)
+def _compose(fr: "_Frame", x0, Psi_o, H_o):
+    """First- and second-order shapes (Phi (3, n_u), H (3, n_u, n_u)) of a point at x0
+    (from the frame root, B) given the frame (T, H_T, rotation operator Om, Om2) and the
+    point's own (Psi_o, H_o):  rho = o(u) + R(u) (x0 + Psi_o u + 1/2 H_o[u, u]) to second
+    order in u, with R = I + Om u + 1/2 Om2[u, u]."""
+    Omx = fr.Om @ x0                                    # (n_u, 3): Om_k x0
+    Phi = fr.T + Omx.T + Psi_o
+    H = fr.HT + H_o
+    if fr.Om.any():                                     # the frame turns with some coordinate
+        A = np.einsum("kab,bl->akl", fr.Om, Psi_o)          # (3, n_u, n_u): Om_k Psi_l
+        H = H + A + A.transpose(0, 2, 1) + np.einsum("klab,b->akl", fr.Om2, x0)
     return Phi, H
+
+
+def _small_rotation(Th: np.ndarray):
+    """Rotation operator (Om, Om2) of a small rotation vector Theta u (Th (3, n_u)):
+    R = I + [Theta u x] + 1/2 [Theta u x]^2 to second order."""
+    Om = _skew_columns(Th)                              # (n_u, 3, 3)
+    P = np.einsum("kab,lbc->klac", Om, Om)
+    return Om, 0.5 * (P + P.transpose(1, 0, 2, 3))
+
+
+def _skew_columns(Th: np.ndarray) -> np.ndarray:
+    """[Theta_k x] for each column k of Th (3, n_u): (n_u, 3, 3)."""
+    n_u = Th.shape[1]
+    S = np.zeros((n_u, 3, 3))
+    S[:, 0, 1] = -Th[2]; S[:, 0, 2] = Th[1]
+    S[:, 1, 0] = Th[2]; S[:, 1, 2] = -Th[0]
+    S[:, 2, 0] = -Th[1]; S[:, 2, 1] = Th[0]
+    return S
+
+
+def _then(Om_a, Om2_a, Om_b, Om2_b):
+    """Rotation operator of R_a R_b (second order in u): Om = Om_a + Om_b,
+    Om2_kl = Om2_a + Om2_b + Om_a,k Om_b,l + Om_a,l Om_b,k."""
+    X = np.einsum("kab,lbc->klac", Om_a, Om_b)
+    return Om_a + Om_b, Om2_a + Om2_b + X + X.transpose(1, 0, 2, 3)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -214,11 +253,21 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @dataclass
 class _Frame:
+    """A member's root frame: origin o0 [m] and orientation C (member -> B) undeformed; the
+    origin's first- and second-order shapes T (3, n_u), HT (3, n_u, n_u) and the frame's
+    rotation operator R(u) = I + Om u + 1/2 Om2[u, u], Om (n_u, 3, 3), Om2 (n_u, n_u, 3, 3)."""
+
     o0: np.ndarray
     C: np.ndarray
     T: np.ndarray
-    Th: np.ndarray
     HT: np.ndarray
+    Om: np.ndarray
+    Om2: np.ndarray
+
+    @classmethod
+    def rest(cls, o0, C, n_u: int) -> "_Frame":
+        return cls(np.asarray(o0, float), C, np.zeros((3, n_u)), np.zeros((3, n_u, n_u)),
+                   np.zeros((n_u, 3, 3)), np.zeros((n_u, n_u, 3, 3)))
 
 
 def _member_rotation(m: Member) -> np.ndarray:
@@ -229,10 +278,17 @@ def _member_rotation(m: Member) -> np.ndarray:
 
 
 def _cross_section(m: Member):
-    """Lateral offsets (in member y, z) and weights of a member's cross-section points."""
-    if m.type == "plate" and m.width > 0:
-        h = m.width / (2.0 * np.sqrt(3.0))          # 2-point Gauss across the width
-        return [np.array([0.0, -h, 0.0]), np.array([0.0, h, 0.0])], [0.5, 0.5]
+    """Lateral offsets (in member y, z) and weights of a member's cross-section points.
+    Across a width w (plates, rigid members) and a thickness t (rigid members) the 2-point
+    Gauss rule at +-w / (2 sqrt 3), +-t / (2 sqrt 3) integrates the uniform cross-section's
+    second moments exactly: sum y^2 = w^2/12, sum z^2 = t^2/12, sum y z = 0 (per kg)."""
+    w = m.width if m.type in ("plate", "rigid") else 0.0
+    t = m.thickness if m.type == "rigid" else 0.0
+    if w > 0 or t > 0:
+        ys = [-w / (2.0 * np.sqrt(3.0)), w / (2.0 * np.sqrt(3.0))] if w > 0 else [0.0]
+        zs = [-t / (2.0 * np.sqrt(3.0)), t / (2.0 * np.sqrt(3.0))] if t > 0 else [0.0]
+        offs = [np.array([0.0, y, z]) for y in ys for z in zs]
+        return offs, [1.0 / len(offs)] * len(offs)
     mu = m.mass_per_length.mean()
     if m.polar_inertia_per_length is not None and mu > 0:
         r = np.sqrt(m.polar_inertia_per_length.mean() / mu)
@@ -296,6 +352,11 @@ def _build_members(sc: Spacecraft) -> SystemModel:
     stiff = sc.options.stiffening
     nq = sc.options.quadrature
     C_BS = np.eye(3) if sc.orientation == "in-plane" else rot_z(-np.pi / 2)
+    # field coordinates u: a hinge k is u[k] = sin p[k] and u[n + j] = 1 - cos p[k]
+    joints = np.array([k for k, c in enumerate(coords) if c.kind == "hinge"], int)
+    n_u = n + joints.size
+    cos_index = {int(k): n + j for j, k in enumerate(joints)}
+    elastic = np.array([c.kind not in ("hinge", "slider") for c in coords] + [False] * joints.size, bool)
 
     pts_m, pts_rho, pts_Phi, pts_H = [], [], [], []
     K = np.zeros((n, n))
@@ -303,8 +364,8 @@ def _build_members(sc: Spacecraft) -> SystemModel:
     p0 = np.zeros(n)
     pd0 = np.zeros(n)
     tips: dict = {}
-    zero_T = np.zeros((3, n))
-    zero_H = np.zeros((3, n, n))
+    zero_T = np.zeros((3, n_u))
+    zero_H = np.zeros((3, n_u, n_u))
 
     def add_point(m, rho0, Phi, H):
         pts_m.append(m)
@@ -317,7 +378,7 @@ def _build_members(sc: Spacecraft) -> SystemModel:
     I_c = C_BS @ cen.inertia_matrix() @ C_BS.T
     add_point(cen.mass, C_BS @ np.asarray(cen.cm, float), zero_T.copy(), None)
 
-    frames: dict[str, _Frame] = {CENTRAL: _Frame(np.zeros(3), C_BS, zero_T.copy(), zero_T.copy(), zero_H.copy())}
+    frames: dict[str, _Frame] = {CENTRAL: _Frame.rest(np.zeros(3), C_BS, n_u)}
     branches: dict[str, list[_Branch]] = {}
     lengths: dict[str, float] = {}
 
@@ -344,12 +405,12 @@ def _build_members(sc: Spacecraft) -> SystemModel:
             frac = 0.5 + np.sign(br.e_b @ e1) * xg / 2.0          # fraction of the full length
             mu = beam.mass_per_length(frac)
             for j in range(xg.size):
-                Psi, Th, Ho = _branch_shapes(br, xg[j], np.zeros(3), n, stiff)
+                Psi, Th, Ho = _branch_shapes(br, xg[j], np.zeros(3), n_u, stiff)
                 x0 = br.e_b * xg[j] * Lb
-                Phi, H = _compose(zero_T, zero_T, zero_H, x0, Psi, Ho, stiff)
+                Phi, H = _compose(frames[CENTRAL], x0, Psi, Ho)
                 mj = mu[j] * Lb * wg[j]
                 add_point(mj, x0, Phi, H)
-                Mown += mj * Psi.T @ Psi
+                Mown += mj * Psi[:, :n].T @ Psi[:, :n]
             for kind, EI in (("bending_y", beam.EI_y), ("bending_z", beam.EI_z)):
                 sel = [(k, r, s) for (k, kd, r, d, s) in br.shapes if kd == kind]
                 if not sel:
@@ -372,23 +433,23 @@ def _build_members(sc: Spacecraft) -> SystemModel:
         C_pm = _member_rotation(m)
         C = parent.C @ C_pm
         X_a = np.asarray(m.position, float)
-        # attachment point kinematics on the parent
+        # attachment point kinematics on the parent: origin (T, HT) and rotation (Om, Om2)
         if m.parent == CENTRAL and cen.beam is None:
             x0a = C_BS @ X_a
-            Phi_a, H_a, Th_a = zero_T.copy(), zero_H.copy(), zero_T.copy()
+            frame = _Frame.rest(parent.o0 + x0a, C, n_u)
         else:
             br, xi_a, off_a_local = _locate(m.parent, X_a, branches, lengths)
             x0a = parent.C @ X_a
             off_a = parent.C @ off_a_local
-            Psi_a, Th_own_a, Ho_a = _branch_shapes(br, xi_a, off_a, n, stiff)
-            Phi_a, H_a = _compose(parent.T, parent.Th, parent.HT, x0a, Psi_a, Ho_a, stiff)
-            H_a = H_a if H_a is not None else zero_H.copy()
-            Th_a = parent.Th + Th_own_a
-        frame = _Frame(parent.o0 + x0a, C, Phi_a.copy(), Th_a.copy(), H_a.copy())
+            Psi_a, Th_own_a, Ho_a = _branch_shapes(br, xi_a, off_a, n_u, stiff)
+            Phi_a, H_a = _compose(parent, x0a, Psi_a, Ho_a)
+            # the parent's frame, then the cross-section rotation (slope, twist) at the station
+            Om_a, Om2_a = _then(parent.Om, parent.Om2, *_small_rotation(Th_own_a))
+            frame = _Frame(parent.o0 + x0a, C, Phi_a, H_a, Om_a, Om2_a)
         if m.joint.type != "fixed":
             kj = layout.index(f"{m.name}.{'hinge' if m.joint.type == 'hinge' else 'slide'}")
             a = C @ (np.asarray(m.joint.axis, float) / np.linalg.norm(m.joint.axis))
-            (frame.Th if m.joint.type == "hinge" else frame.T)[:, kj] += a
+            frame = _hinged(frame, a, kj, cos_index[kj]) if m.joint.type == "hinge" else _slid(frame, a, kj)
             K[kj, kj] += m.joint.stiffness
             D[kj, kj] += m.joint.damping
             p0[kj] = m.joint.initial
@@ -417,24 +478,24 @@ def _build_members(sc: Spacecraft) -> SystemModel:
         for j in range(xg.size):
             for off_l, wt in zip(offs, wts):
                 off = C @ off_l
-                Psi, Th, Ho = _branch_shapes(br, xg[j], off, n, stiff)
+                Psi, Th, Ho = _branch_shapes(br, xg[j], off, n_u, stiff)
                 x0 = C @ (E1 * xg[j] * length) + off
-                Phi, H = _compose(frame.T, frame.Th, frame.HT, x0, Psi, Ho, stiff)
+                Phi, H = _compose(frame, x0, Psi, Ho)
                 mj = mu[j] * length * wg[j] * wt
                 add_point(mj, frame.o0 + x0, Phi, H)
-                Mown += mj * Psi.T @ Psi
+                Mown += mj * Psi[:, :n].T @ Psi[:, :n]
         _member_stiffness(K, m, br, xg, wg, length)
         if ks:
             D[np.ix_(ks, ks)] += _damping(K[np.ix_(ks, ks)], Mown[np.ix_(ks, ks)], m.damping_ratio)
             _initial_shape(p0, ks, coords, K, Mown, m.initial_modes, m.initial_tip, tips, m.name)
 
     static = PointSet(np.array(pts_m), np.array(pts_rho), np.array(pts_Phi),
-                      np.array(pts_H) if stiff else None)
+                      _field_H(np.array(pts_H), elastic, stiff))
     dep_set = _deploying_set(dep_rows, deploying, n, stiff) if deploying else None
 
     probes = {}
     for pt in sc.points:
-        probes[pt.name] = _probe(pt, frames, branches, lengths, cen, C_BS, n, stiff)
+        probes[pt.name] = _probe(pt, frames, branches, lengths, cen, C_BS, n_u, elastic, stiff)
 
     _check_finite(sc, layout, K=K, D=D, p0=p0, pdot0=pd0, point_masses=static.m, point_positions=static.rho0,
                   point_shapes=static.Phi, **{f"{d.name}_stiffness": d.K_hat for d in deploying})
@@ -446,8 +507,45 @@ def _build_members(sc: Spacecraft) -> SystemModel:
         wheel_J=np.array([w.inertia for w in sc.wheels], float),
         wheel_torque_mode=np.array([w.mode == "torque" for w in sc.wheels], bool),
         gravity=sc.options.gravity, stiffening=stiff, C_BS=C_BS, tips=tips, probes=probes,
-        member_lengths=lengths, p0=p0, pdot0=pd0,
+        member_lengths=lengths, p0=p0, pdot0=pd0, joints=joints,
     )
+
+
+def _hinged(fr: _Frame, a: np.ndarray, k: int, kc: int) -> _Frame:
+    """The frame turned by the exact rotation about the hinge axis a (B, undeformed):
+    R_h = I + sin(theta) [a x] + (1 - cos(theta)) [a x]^2 with u[k] = sin theta,
+    u[kc] = 1 - cos theta, applied after the attachment's rotation (R = R_a R_h)."""
+    n_u = fr.T.shape[1]
+    Om_h = np.zeros((n_u, 3, 3))
+    A = _skew_columns(a[:, None])[0]
+    Om_h[k] = A
+    Om_h[kc] = A @ A
+    Om, Om2 = _then(fr.Om, fr.Om2, Om_h, np.zeros_like(fr.Om2))
+    return _Frame(fr.o0, fr.C, fr.T, fr.HT, Om, Om2)
+
+
+def _slid(fr: _Frame, a: np.ndarray, k: int) -> _Frame:
+    """The frame translated along the slider axis a (B, undeformed) by u[k], the axis
+    turning with the attachment: o += R_a(u) a u_k, so T[:, k] += a and
+    HT[:, l, k] = HT[:, k, l] += Om_l a."""
+    T = fr.T.copy()
+    HT = fr.HT.copy()
+    T[:, k] += a
+    Oa = fr.Om @ a                                      # (n_u, 3)
+    HT[:, :, k] += Oa.T
+    HT[:, k, :] += Oa.T
+    return _Frame(fr.o0, fr.C, T, HT, fr.Om, fr.Om2)
+
+
+def _field_H(H: np.ndarray, elastic: np.ndarray, stiffening: bool) -> Optional[np.ndarray]:
+    """The second-order shapes (..., 3, n_u, n_u) of a point set: all of H with
+    ``stiffening``; without it the field is linear in the elastic coordinates (``elastic``,
+    (n_u,) bool: the pairs of two of them dropped), while the joints stay exact rigid
+    rotations and translations.  None when nothing is left."""
+    if not stiffening:
+        H = H.copy()
+        H[..., elastic[:, None] & elastic[None, :]] = 0.0
+    return H if np.any(H != 0.0) else None
 
 
 def _check_finite(sc: Spacecraft, layout: StateLayout, **arrays) -> None:
@@ -619,18 +717,20 @@ def _deploying_set(rows, members, n, stiff) -> DeployingSet:
                         arr(G) if stiff else None, arr(dG) if stiff else None, arr(ddG) if stiff else None)
 
 
-def _probe(pt, frames, branches, lengths, cen, C_BS, n, stiff) -> PointSet:
-    """A massless point (for accelerations) on a fixed-length member or B_c."""
+def _probe(pt, frames, branches, lengths, cen, C_BS, n_u, elastic, stiff) -> PointSet:
+    """A massless point (for accelerations) on a fixed-length member or B_c, over the
+    field coordinates u (n_u of them)."""
     X = np.asarray(pt.position, float)
-    zero_T = np.zeros((3, n)); zero_H = np.zeros((3, n, n))
+    zero_T = np.zeros((3, n_u)); zero_H = np.zeros((3, n_u, n_u))
     if pt.member == CENTRAL and cen.beam is None:
         return PointSet(np.zeros(1), (C_BS @ X)[None], zero_T[None], zero_H[None] if stiff else None)
     fr = frames[pt.member]
     br, xi, off_l = _locate(pt.member, X, branches, lengths)
     x0 = fr.C @ X
-    Psi, Th, Ho = _branch_shapes(br, xi, fr.C @ off_l, n, stiff)
-    Phi, H = _compose(fr.T, fr.Th, fr.HT, x0, Psi, Ho, stiff)
-    return PointSet(np.zeros(1), (fr.o0 + x0)[None], Phi[None], H[None] if stiff else None)
+    Psi, Th, Ho = _branch_shapes(br, xi, fr.C @ off_l, n_u, stiff)
+    Phi, H = _compose(fr, x0, Psi, Ho)
+    H = _field_H(H[None], elastic, stiff)
+    return PointSet(np.zeros(1), (fr.o0 + x0)[None], Phi[None], H if H is not None or not stiff else zero_H[None])
 
 
 # --------------------------------------------------------------------------- system modes

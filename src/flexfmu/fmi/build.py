@@ -447,6 +447,9 @@ def build_spacecraft_fmu(source: Union[str, Path], out: Union[str, Path] = "fmus
     if sc.name == "spacecraft" and src not in builtin_names():
         text = f'name = "{Path(path).stem}"\n' + text if not re.search(r"^name\s*=", text, re.M) else text
         sc = loads_spacecraft(text, file=str(path))
+    from ..loads.registry import refuse_in_fmu
+
+    refuse_in_fmu(sc, str(path))                         # [[environment]] / [[actuators]]: not in FMUs yet
     ident = _ident(sc.name)
     deploying = [m for m in sc.members if m.deploy is not None]
     stop = 2700.0 if deploying else 600.0

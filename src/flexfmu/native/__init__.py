@@ -41,7 +41,7 @@ class NativeUnavailable(RuntimeError):
 
 class _Inputs(ctypes.Structure):
     _fields_ = [("torque", ctypes.c_void_p), ("Q", ctypes.c_void_p), ("wheel", ctypes.c_void_p),
-                ("lengths", ctypes.c_void_p)]
+                ("lengths", ctypes.c_void_p), ("env", ctypes.c_void_p)]   # env: flexfmu.loads.native
 
 
 class _Work(ctypes.Structure):

@@ -34,13 +34,13 @@ import numpy as np
 from ..dynamics.structure import SystemModel
 
 MAGIC = 0x43584C46
-VERSION = 1
+VERSION = 2
 
 HEADER_FIELDS = (
     "magic", "version", "header_ints", "n_ints", "n_doubles", "n", "n_wheels", "n_points", "n_groups", "n_dep",
     "gravity", "k_max", "off_groups_i", "off_deps_i", "off_wheel_mode_i", "off_mass", "off_Ic", "off_K", "off_D",
     "off_S_rigid", "off_P_rigid", "off_wheel_axes", "off_wheel_J", "n_outputs", "n_tips", "off_tips", "n_lens",
-    "off_lens_i", "off_lens", "n_probes", "probes_H", "off_probes_i",
+    "off_lens_i", "off_lens", "n_probes", "probes_H", "off_probes_i", "n_u", "n_joint", "off_joint_i",
 )
 GROUP_FIELDS = ("kind", "k", "N", "member", "off_loc_i", "off_m", "off_r0", "off_A", "off_H", "off_xi", "off_dA",
                 "off_ddA", "off_G", "off_dG", "off_ddG", "off_mom", "nf", "n_psi", "n_beta", "n_pairs", "off_feat_i",
@@ -290,7 +290,8 @@ def _pack_outputs(model: SystemModel, head: dict, ar: _Arrays) -> None:
     has_H = any(pr.H is not None for pr in probes)
     rows = []
     for pr in probes:                 # each on its local coordinates, as the point groups
-        H = pr.H if pr.H is not None else np.zeros((1, 3, n, n))
+        nu = pr.Phi.shape[2]                  # the field coordinates u (= n without hinges)
+        H = pr.H if pr.H is not None else np.zeros((1, 3, nu, nu))
         loc = np.flatnonzero(_used(pr.Phi, H)[0])
         Hl = H[0][:, loc][:, :, loc]
         data = np.concatenate([pr.rho0[0], pr.Phi[0][:, loc].ravel()] + ([Hl.ravel()] if has_H else []))
@@ -399,6 +400,8 @@ def pack(model: SystemModel, gram: bool = True) -> Block:
     head["off_wheel_axes"] = ar.d(np.asarray(model.wheel_axes, float).reshape(nw, 3))
     head["off_wheel_J"] = ar.d(np.asarray(model.wheel_J, float).reshape(nw))
     head["off_wheel_mode_i"] = ar.i(np.asarray(model.wheel_torque_mode, bool).reshape(nw).astype(np.int64))
+    joints = np.asarray(getattr(model, "joints", ()), np.int64)      # hinges: tables over u (flexcore.h)
+    head.update(n_u=n + joints.size, n_joint=joints.size, off_joint_i=ar.i(joints))
     rows, summary = _static_rows(model, sgroups, ar, gram)
     deps = []
     if dms:

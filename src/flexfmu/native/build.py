@@ -27,6 +27,14 @@ SRC_DIR = os.path.join(HERE, "c")
 #: integration loop of one chunk, results as text (CSV rows)
 SOURCES = ("flexcore.c", "dop853.c", "propagate.c", "textout.c")
 HEADERS = ("flexcore.h", "dop853.h", "propagate.h", "textout.h")
+#: the environment and actuator loads (c/loads/: fl_loads.c the assembly and registry, one
+#: fl_<kind>.c per kind), every C file there, part of every build of the core (library and native
+#: FMUs); their header is found by name
+LOAD_SOURCES = tuple(f"loads/{f}" for f in sorted(os.listdir(os.path.join(SRC_DIR, "loads"))) if f.endswith(".c"))
+LOAD_HEADERS = tuple(f"loads/{f}" for f in sorted(os.listdir(os.path.join(SRC_DIR, "loads"))) if f.endswith(".h"))
+SOURCES += LOAD_SOURCES
+HEADERS += LOAD_HEADERS
+INCLUDE_DIRS = (".", "loads")
 #: where ``pip install`` puts the prebuilt library, inside the package
 PREBUILT_DIR = os.path.join(HERE, "_lib")
 
@@ -81,7 +89,8 @@ def compile_library(dest_dir: str, src_dir: str = SRC_DIR) -> str:
     target = os.path.join(dest_dir, library_filename())
     fd, tmp = tempfile.mkstemp(prefix=".flexcore-", suffix=".tmp", dir=dest_dir)
     os.close(fd)
-    cmd = (cc.split() + flags() + [f'-DFC_SOURCE_HASH="{digest}"', "-I", src_dir]
+    cmd = (cc.split() + flags() + [f'-DFC_SOURCE_HASH="{digest}"']
+           + [a for d in INCLUDE_DIRS for a in ("-I", os.path.normpath(os.path.join(src_dir, d)))]
            + [os.path.join(src_dir, s) for s in SOURCES] + ["-o", tmp, "-lm"])
     try:
         res = subprocess.run(cmd, capture_output=True, text=True)

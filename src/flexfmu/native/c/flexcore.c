@@ -180,9 +180,11 @@ int fc_model_init(fc_model *m, const int32_t *iv, int64_t n_ints, const double *
         fail(&c, msg);
         return FC_ERR_BLOCK;
     }
-    if (h->n < 0 || h->n_wheels < 0 || h->n_groups < 0 || h->n_dep < 0 || h->k_max < 0 || h->k_max > h->n) {
-        snprintf(msg, sizeof msg, "negative or inconsistent counts: n %d, n_wheels %d, n_groups %d, n_dep %d, k_max %d",
-                 h->n, h->n_wheels, h->n_groups, h->n_dep, h->k_max);
+    if (h->n < 0 || h->n_wheels < 0 || h->n_groups < 0 || h->n_dep < 0 || h->n_joint < 0 || h->n_joint > h->n ||
+        h->n_u != h->n + h->n_joint || h->k_max < 0 || h->k_max > h->n_u) {
+        snprintf(msg, sizeof msg,
+                 "negative or inconsistent counts: n %d, n_wheels %d, n_groups %d, n_dep %d, k_max %d, n_u %d, n_joint %d",
+                 h->n, h->n_wheels, h->n_groups, h->n_dep, h->k_max, h->n_u, h->n_joint);
         fail(&c, msg);
         return FC_ERR_BLOCK;
     }
@@ -191,6 +193,7 @@ int fc_model_init(fc_model *m, const int32_t *iv, int64_t n_ints, const double *
     check_range(&c, "header", "off_groups_i", h->off_groups_i, h->n_groups * gi, n_ints, "int");
     check_range(&c, "header", "off_deps_i", h->off_deps_i, h->n_dep * di, n_ints, "int");
     check_range(&c, "header", "off_wheel_mode_i", h->off_wheel_mode_i, nw, n_ints, "int");
+    check_loc(&c, "header joints", iv, n_ints, h->off_joint_i, h->n_joint, h->n);
     check_range(&c, "header", "off_mass", h->off_mass, 1, ND, "double");
     check_range(&c, "header", "off_Ic", h->off_Ic, 9, ND, "double");
     check_range(&c, "header", "off_K", h->off_K, n * n, ND, "double");
@@ -208,12 +211,12 @@ int fc_model_init(fc_model *m, const int32_t *iv, int64_t n_ints, const double *
         const int64_t k = row[0];
         char where[64];
         snprintf(where, sizeof where, "probe %d", i);
-        if (k < 0 || k > n) {
-            snprintf(msg, sizeof msg, "%s: k = %d outside [0, n = %d]", where, row[0], h->n);
+        if (k < 0 || k > h->n_u) {
+            snprintf(msg, sizeof msg, "%s: k = %d outside [0, n_u = %d]", where, row[0], h->n_u);
             fail(&c, msg);
             break;
         }
-        check_loc(&c, where, iv, n_ints, row[1], row[0], h->n);
+        check_loc(&c, where, iv, n_ints, row[1], row[0], h->n_u);
         check_range(&c, where, "off_data", row[2], 3 + 3 * k + (h->probes_H ? 3 * k * k : 0), ND, "double");
     }
     if (!c.failed && (h->n_tips < 0 || h->n_lens < 0 || h->n_probes < 0 ||
@@ -261,8 +264,10 @@ int fc_model_init(fc_model *m, const int32_t *iv, int64_t n_ints, const double *
             fail(&c, msg);
             break;
         }
+        /* fixed-geometry groups index the field coordinates u, deploying ones p */
+        const int32_t n_loc = (gr->kind == FC_GROUP_DGRAM || gr->kind == FC_GROUP_DEPLOY) ? h->n : h->n_u;
         if (gr->kind == FC_GROUP_GRAM || gr->kind == FC_GROUP_DGRAM) {
-            check_loc(&c, where, iv, n_ints, gr->off_loc_i, gr->k, h->n);
+            check_loc(&c, where, iv, n_ints, gr->off_loc_i, gr->k, n_loc);
             if (gr->kind == FC_GROUP_DGRAM && (gr->member < 0 || gr->member >= h->n_dep)) {
                 snprintf(msg, sizeof msg, "%s: member %d is not a deploying member", where, gr->member);
                 fail(&c, msg);
@@ -273,7 +278,7 @@ int fc_model_init(fc_model *m, const int32_t *iv, int64_t n_ints, const double *
             if (gr->n_beta > beta_max) beta_max = gr->n_beta;
             continue;
         }
-        check_loc(&c, where, iv, n_ints, gr->off_loc_i, gr->k, h->n);
+        check_loc(&c, where, iv, n_ints, gr->off_loc_i, gr->k, n_loc);
         if (gr->kind == FC_GROUP_LINEAR) {
             check_range(&c, where, "off_mom", gr->off_mom, 12 + 3 * k + 9 * k + 9 * k * k + k * k, ND, "double");
             continue;
@@ -327,6 +332,9 @@ typedef struct {
     double *xo;                                     /* x_dot inside fc_outputs */
     double *zin;                                    /* zero inputs (fc_momentum) */
     double *jpi, *jM;                               /* fc_velocity_jump: pi before, after; M before */
+    /* hinges: field coordinates u, u_dot, c (u_ddot at p_ddot = 0), u_ddot (outputs) and the
+       u-space sums (Sp, X, Mpp, Rp, Pv over u) before they are mapped to p */
+    double *u, *ud, *uc, *udd, *uSp, *uX, *uMpp, *uRp, *uPv;
 } fc_scratch;
 
 static int64_t carve(const fc_model *m, double *buf, fc_scratch *s) {
@@ -372,6 +380,18 @@ static int64_t carve(const fc_model *m, double *buf, fc_scratch *s) {
     TAKE(zin, 3 + n + m->n_wheels);
     TAKE(jpi, 2 * nf);
     TAKE(jM, nf * nf);
+    {
+        const int64_t nu = m->h->n_joint ? m->h->n_u : 0;
+        TAKE(u, nu);
+        TAKE(ud, nu);
+        TAKE(uc, nu);
+        TAKE(udd, nu);
+        TAKE(uSp, 3 * nu);
+        TAKE(uX, 3 * nu);
+        TAKE(uMpp, nu * nu);
+        TAKE(uRp, nu);
+        TAKE(uPv, nu);
+    }
 #undef TAKE
     return o;
 }
@@ -1111,7 +1131,73 @@ static int lu_solve(double *a, int nf, double *x) {
     return 1;
 }
 
-/* ------------------------------------------------------------------ right-hand side */
+/* ------------------------------------------------------------------ hinges: field coordinates */
+/* u = p except u[k] = sin p_k, u[n + j] = 1 - cos p_k for the hinges k = joints[j];
+ * u_dot = J p_dot, c = the part of u_ddot at p_ddot = 0 (dynamics/eom.py field_coordinates) */
+static void field_coordinates(const fc_model *m, const double *p, const double *pd, const fc_scratch *s) {
+    const int n = m->n, nj = m->h->n_joint;
+    const int32_t *jt = m->iv + m->h->off_joint_i;
+    for (int c = 0; c < n; c++) {
+        s->u[c] = p[c];
+        s->ud[c] = pd[c];
+        s->uc[c] = 0.0;
+    }
+    for (int j = 0; j < nj; j++) {
+        const int k = jt[j];
+        const double sn = sin(p[k]), cs = cos(p[k]), w = pd[k];
+        s->u[k] = sn;
+        s->u[n + j] = 1.0 - cs;
+        s->ud[k] = cs * w;
+        s->ud[n + j] = sn * w;
+        s->uc[k] = -sn * w * w;
+        s->uc[n + j] = cs * w * w;
+    }
+}
+
+/* the u-space sums (scratch uSp, uX, uMpp, uRp, uPv) mapped to p (Psi_p = Psi_u J) into Sp, X,
+ * Mpp, Rp, Pv, with the c part of the accelerations first: Se += Sp_u c, A1 += X_u c,
+ * Rp_u += Mpp_u c.  J is the identity but for the hinge columns k (cos p_k at row k, sin p_k at
+ * row n + j), so each map is, in place: column (row) k := cos column (row) k + sin column (row) n + j. */
+static void joints_to_p(const fc_model *m, const double *p, fc_sums *sm, const fc_scratch *s, int extra) {
+    const int n = m->n, nj = m->h->n_joint, nu = n + nj;
+    const int32_t *jt = m->iv + m->h->off_joint_i;
+    double *uSp = s->uSp, *uX = s->uX, *uMpp = s->uMpp, *uRp = s->uRp, *uPv = s->uPv;
+    for (int i = 0; i < nu; i++) {
+        const double ci = s->uc[i];
+        if (ci == 0.0) continue;
+        for (int a = 0; a < 3; a++) {
+            sm->Se[a] += uSp[a * nu + i] * ci;
+            sm->A1[a] += uX[a * nu + i] * ci;
+        }
+        for (int r = 0; r < nu; r++) uRp[r] += uMpp[r * nu + i] * ci;
+    }
+    for (int j = 0; j < nj; j++) {
+        const int k = jt[j], q = n + j;
+        const double cs = cos(p[k]), sn = sin(p[k]);
+        for (int a = 0; a < 3; a++) {
+            uSp[a * nu + k] = cs * uSp[a * nu + k] + sn * uSp[a * nu + q];
+            uX[a * nu + k] = cs * uX[a * nu + k] + sn * uX[a * nu + q];
+        }
+        uRp[k] = cs * uRp[k] + sn * uRp[q];
+        if (extra) uPv[k] = cs * uPv[k] + sn * uPv[q];
+        for (int r = 0; r < nu; r++) uMpp[r * nu + k] = cs * uMpp[r * nu + k] + sn * uMpp[r * nu + q];
+    }
+    for (int j = 0; j < nj; j++) {
+        const int k = jt[j], q = n + j;
+        const double cs = cos(p[k]), sn = sin(p[k]);
+        for (int d = 0; d < n; d++) uMpp[k * nu + d] = cs * uMpp[k * nu + d] + sn * uMpp[q * nu + d];
+    }
+    for (int c = 0; c < n; c++) {
+        for (int a = 0; a < 3; a++) {
+            s->Sp[a * n + c] = uSp[a * nu + c];
+            s->X[a * n + c] = uX[a * nu + c];
+        }
+        s->Rp[c] = uRp[c];
+        if (extra) s->Pv[c] = uPv[c];
+        for (int d = 0; d < n; d++) s->Mpp[c * n + d] = uMpp[c * nu + d];
+    }
+}
+
 /* What fc_outputs needs of an evaluation besides x_dot. */
 typedef struct {
     fc_sums sm;
@@ -1125,7 +1211,7 @@ static int rhs_core(const fc_model *m, double t, const double *x, const fc_input
     const int n = m->n, nw = m->n_wheels, nd = m->n_dep, nf = 3 + n;
     const fc_header *h = m->h;
     const double *dv = m->dv;
-    const fc_scratch s = *scratch;
+    fc_scratch s = *scratch;
     const double *q = x, *w = x + 4, *p = x + 7, *pd = x + 7 + n, *Om = x + 7 + 2 * n;
 
     /* attitude: rows 0 (orbit normal x_O) and 1 (local vertical o) of C_OB, in B */
@@ -1160,40 +1246,53 @@ static int rhs_core(const fc_model *m, double t, const double *x, const fc_input
         }
     }
 
-    /* ---- sums over the points */
+    /* ---- sums over the points, over the field coordinates u (= p without hinges): with hinges
+       into the u-space sums, mapped to p after the groups */
+    const int nj = h->n_joint, nu = n + nj;
+    const double *up = p, *udp = pd;
+    if (nj) {
+        field_coordinates(m, p, pd, &s);
+        up = s.u;
+        udp = s.ud;
+        s.Sp = s.uSp; s.X = s.uX; s.Mpp = s.uMpp; s.Rp = s.uRp; s.Pv = s.uPv;
+    }
     fc_sums sm;
     memset(&sm, 0, sizeof sm);
-    zero(s.Sp, 3 * n);
-    zero(s.X, 3 * n);
-    zero(s.Mpp, (int64_t)n * n);
-    zero(s.Rp, n);
-    if (extra) zero(s.Pv, n);
+    zero(s.Sp, 3 * nu);
+    zero(s.X, 3 * nu);
+    zero(s.Mpp, (int64_t)nu * nu);
+    zero(s.Rp, nu);
+    if (extra) zero(s.Pv, nu);
     for (int gi = 0; gi < m->n_groups; gi++) {
         const fc_group *g = m->groups + gi;
         const int32_t *loc = m->iv + g->off_loc_i;
-        gather(loc, g->k, p, pd, &s);
+        gather(loc, g->k, up, udp, &s);      /* a deploying member's coordinates are never hinges: u = p */
         clear_local(&s, g->k);
         if (g->kind == FC_GROUP_POINTS) {
             group_points(m, g, w, W, WG, &sm, &s, extra);
-            scatter(loc, g->k, n, &s, 1, extra);
+            scatter(loc, g->k, nu, &s, 1, extra);
         } else if (g->kind == FC_GROUP_GRAM) {
             gram_coef_static(m->iv + g->off_feat_i + 5, g->nf, s.pl, s.pdl, s.al, s.ga, s.de);
             group_gram(m, g, 0, 1.0, 1.0, w, WG, &sm, &s);
-            scatter(loc, g->k, n, &s, 1, extra);
+            scatter(loc, g->k, nu, &s, 1, extra);
         } else if (g->kind == FC_GROUP_DGRAM) {
             const int d = g->member;
             const double l = lens[d];
             gram_coef_deploy(m->iv + g->off_feat_i + 5, g->nf, s.pl, s.pdl, l, lens[nd + d], lens[2 * nd + d], s.al,
                              s.ga, s.de);
             group_gram(m, g, dv + m->deps[d].off_par + FC_DEP_E1, l, 1.0 / l, w, WG, &sm, &s);
-            scatter(loc, g->k, n, &s, 1, extra);
+            scatter(loc, g->k, nu, &s, 1, extra);
         } else if (g->kind == FC_GROUP_LINEAR) {
             group_linear(m, g, w, WG, &sm, &s, extra);
-            scatter(loc, g->k, n, &s, 0, extra);
+            scatter(loc, g->k, nu, &s, 0, extra);
         } else {
             group_deploy(m, g, lens, w, W, WG, &sm, &s, extra);
-            scatter(loc, g->k, n, &s, 1, extra);
+            scatter(loc, g->k, nu, &s, 1, extra);
         }
+    }
+    if (nj) {
+        s.Sp = scratch->Sp; s.X = scratch->X; s.Mpp = scratch->Mpp; s.Rp = scratch->Rp; s.Pv = scratch->Pv;
+        joints_to_p(m, p, &sm, &s, extra);
     }
     /* points rigid in B: sum m rho x (w x (w x rho)) = (P w) x w */
     {
@@ -1272,6 +1371,9 @@ static int rhs_core(const fc_model *m, double t, const double *x, const fc_input
     J[0] += trP;
     J[4] += trP;
     J[8] += trP;
+    /* environment and actuator loads (loads/fl_loads.h): their torque about the CM out of A1, their
+       generalized forces out of K p (both are subtracted below) */
+    if (u && u->env) fl_apply(u->env, n, t, x, rc, s.Sp, M, sm.A1, s.Kp);
 
     double rw[3], rcSe[3], Icw[3], wIcw[3];
     cross(rc, sm.Se, rcSe);
@@ -1476,6 +1578,18 @@ int fc_outputs(const fc_model *m, double t, const double *x, const fc_inputs *u,
             for (int c = 0; c < n; c++) spp += s.Sp[a * n + c] * pdd[c];
             Ac[a] = -(spp + wdr[a] + ro.sm.Se[a]) / M;
         }
+        /* probes are tables over u: u_ddot = J p_ddot + c */
+        const double *pu = p, *pdu = pd, *pddu = pdd;
+        if (h->n_joint) {
+            const int32_t *jt = m->iv + h->off_joint_i;
+            for (int c = 0; c < n; c++) s.udd[c] = pdd[c] + s.uc[c];
+            for (int j = 0; j < h->n_joint; j++) {
+                const int k = jt[j];
+                s.udd[k] = cos(p[k]) * pdd[k] + s.uc[k];
+                s.udd[n + j] = sin(p[k]) * pdd[k] + s.uc[n + j];
+            }
+            pu = s.u; pdu = s.ud; pddu = s.udd;
+        }
         for (int kp = 0; kp < np; kp++) {
             const int32_t *row = m->iv + h->off_probes_i + 3 * kp, *loc = m->iv + row[1];
             const int k = row[0];
@@ -1488,16 +1602,16 @@ int fc_outputs(const fc_model *m, double t, const double *x, const fc_inputs *u,
                     if (H) {
                         const double *Hac = H + ((int64_t)a * k + c) * k;
                         for (int d = 0; d < k; d++) {
-                            hp += Hac[d] * p[loc[d]];
-                            hpd += Hac[d] * pd[loc[d]];
+                            hp += Hac[d] * pu[loc[d]];
+                            hpd += Hac[d] * pdu[loc[d]];
                         }
                     }
                     const int gc = loc[c];
                     const double psi = Phi[a * k + c] + hp;
-                    ra += (Phi[a * k + c] + 0.5 * hp) * p[gc];
-                    va += psi * pd[gc];
-                    ba += hpd * pd[gc];
-                    pa += psi * pdd[gc];
+                    ra += (Phi[a * k + c] + 0.5 * hp) * pu[gc];
+                    va += psi * pdu[gc];
+                    ba += hpd * pdu[gc];
+                    pa += psi * pddu[gc];
                 }
                 rho[a] = ra; v[a] = va; b[a] = ba; apsi[a] = pa;
             }
@@ -1606,7 +1720,7 @@ static int momentum_core(const fc_model *m, double t, const double *x, const dou
     const double *w = x + 4;
     fc_rhs_out ro;
     zero(s->zin, 3 + n + nw);
-    const fc_inputs u = {s->zin, s->zin + 3, s->zin + 3 + n, lengths};
+    const fc_inputs u = {s->zin, s->zin + 3, s->zin + 3 + n, lengths, 0};     /* no loads: momenta only */
     const int status = rhs_core(m, t, x, &u, 0.0, 0.0, s->xo, s, 1, &ro);
     const fc_sums *sm = &ro.sm;
     const double *Ic = m->dv + m->h->off_Ic;

@@ -74,7 +74,7 @@ extern "C" {
 #endif
 
 #define FC_MAGIC 0x43584C46      /* "FLXC" read as a little-endian int32 */
-#define FC_VERSION 1
+#define FC_VERSION 2
 
 enum { FC_GROUP_POINTS = 0, FC_GROUP_LINEAR = 1, FC_GROUP_DEPLOY = 2, FC_GROUP_GRAM = 3, FC_GROUP_DGRAM = 4 };
 
@@ -131,6 +131,13 @@ typedef struct fc_header {
     int32_t probes_H;       /* 1: probes carry a second-order field */
     int32_t off_probes_i;   /* per probe (k, off_loc_i, off_data): its k local coordinates (ints at
                                off_loc_i) and doubles rho0[3], Phi[3][k], then H[3][k][k] when probes_H */
+    /* hinges (version 2): the fixed-geometry groups and the probes are tables over the field
+       coordinates u (n_u = n + n_joint of them): u = p except, for the j-th hinge coordinate
+       k = iv[off_joint_i + j], u[k] = sin p_k and u[n + j] = 1 - cos p_k, so that a hinge is an
+       exact rotation (docs/model.md "Joints").  Deploying groups and K, D stay over p. */
+    int32_t n_u;
+    int32_t n_joint;
+    int32_t off_joint_i;    /* n_joint ints: the hinge coordinates, indices into p */
 } fc_header;
 
 /* One point group.  Per-point tables are point-major and contiguous:
@@ -199,7 +206,8 @@ enum {
 #define FC_LAYOUT_FIELDS \
     "header:magic,version,header_ints,n_ints,n_doubles,n,n_wheels,n_points,n_groups,n_dep,gravity,k_max," \
     "off_groups_i,off_deps_i,off_wheel_mode_i,off_mass,off_Ic,off_K,off_D,off_S_rigid,off_P_rigid," \
-    "off_wheel_axes,off_wheel_J,n_outputs,n_tips,off_tips,n_lens,off_lens_i,off_lens,n_probes,probes_H,off_probes_i;" \
+    "off_wheel_axes,off_wheel_J,n_outputs,n_tips,off_tips,n_lens,off_lens_i,off_lens,n_probes,probes_H,off_probes_i," \
+    "n_u,n_joint,off_joint_i;" \
     "group:kind,k,N,member,off_loc_i,off_m,off_r0,off_A,off_H,off_xi,off_dA,off_ddA,off_G,off_dG,off_ddG,off_mom," \
     "nf,n_psi,n_beta,n_pairs,off_feat_i,off_psi_i,off_pairs_i;" \
     "dep:k,off_loc_i,has_profile,has_accel,off_par,off_Khat,off_Dhat;" \
@@ -218,12 +226,20 @@ typedef struct fc_model {
 } fc_model;
 
 /* Inputs of one evaluation (fc_rhs needs one; fc_outputs without dynamics accepts NULL). */
+struct fl_env;
 typedef struct fc_inputs {
     const double *torque;   /* 3: torque on B_c [N m] in B (external + control) */
     const double *Q;        /* n: generalized forces on p [N or N m] */
     const double *wheel;    /* n_wheels: motor torques [N m] (used in torque mode) */
     const double *lengths;  /* NULL (lengths from the profiles at t) or 3*n_dep: l, l_dot, l_ddot */
+    const struct fl_env *env; /* NULL, or the environment and actuator loads (loads/fl_loads.h) */
 } fc_inputs;
+
+/* The loads' hook (loads/fl_loads.c, declared again in loads/fl_loads.h): fc_rhs adds their torque about
+ * the CM and their generalized forces once the CM rc and the modal first moments Sp are known. */
+struct fl_env;
+void fl_apply(const struct fl_env *env, int n, double t, const double *x, const double *rc, const double *Sp,
+              double M, double *A1, double *Kp);
 
 /* Scratch memory of fc_rhs, carved from one caller-owned buffer (no allocation in the hot path). */
 typedef struct fc_work {

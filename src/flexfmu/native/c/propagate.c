@@ -52,6 +52,7 @@ struct fp_prop {
     double *torque_rate, *Q_rate;   /* 3, n [N m/s, N/s or N m/s] */
     double *torque_now, *Q_now;     /* 3, n: the inputs at the current t */
     fc_inputs u_now;
+    fl_env *env;                    /* fp_set_loads: environment and actuator loads (NULL: none) */
 };
 
 /* ------------------------------------------------------------------ Kepler orbit (orbit.py) */
@@ -111,6 +112,10 @@ static void orbit_at(const fp_prop *p, double t, double *theta_dot, double *n2) 
         fp_orbit_state(&p->orbit, t, st);
         *theta_dot = st[1];
         *n2 = st[3];
+        if (p->env) {                       /* the loads see the CM where it is at t */
+            p->env->theta = st[0];
+            p->env->R = st[2];
+        }
     } else {
         *theta_dot = p->theta_dot;
         *n2 = p->n2;
@@ -306,13 +311,31 @@ int fp_set_orbit(fp_prop *p, const fp_orbit *o) {
             set_message(p->message, "fp_set_orbit: orbit constant %d = %g is not finite", (int)i, v[i]);
             return FP_BAD_INPUT;
         }
-    if (!(o->e >= 0.0 && o->e < 1.0) || !(o->n > 0.0) || !(o->p > 0.0) || !(o->mu > 0.0)) {
+    /* free flight (flexfmu.orbit.FreeFlight): a circular "orbit" with no field and no rate */
+    const int free_flight = o->circular != 0.0 && o->n == 0.0 && o->mu == 0.0 && o->h == 0.0 && o->e == 0.0 &&
+                            o->circ_theta_dot == 0.0 && o->circ_n2 == 0.0 && o->p > 0.0;
+    if (!free_flight && (!(o->e >= 0.0 && o->e < 1.0) || !(o->n > 0.0) || !(o->p > 0.0) || !(o->mu > 0.0))) {
         set_message(p->message, "fp_set_orbit: need 0 <= e < 1, n > 0, p > 0, mu > 0; got e = %g, n = %g, p = %g, "
                     "mu = %g", o->e, o->n, o->p, o->mu);
         return FP_BAD_INPUT;
     }
     p->orbit = *o;
     p->have_orbit = 1;
+    return FP_OK;
+}
+
+int fp_set_loads(fp_prop *p, fl_env *env) {
+    if (env && (!env->h || env->h->n != p->n)) {
+        set_message(p->message, "fp_set_loads: the loads were not initialized (fl_init) for this model's %d "
+                    "coordinates", p->n);
+        return FP_BAD_INPUT;
+    }
+    if (env && p->have_orbit) {
+        env->mu_over_h = p->orbit.h > 0.0 ? p->orbit.mu / p->orbit.h : 0.0;     /* free flight: at rest */
+        env->e = p->orbit.e;
+    }
+    p->env = env;
+    p->u.env = env;
     return FP_OK;
 }
 

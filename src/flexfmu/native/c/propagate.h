@@ -40,6 +40,7 @@
 #include <stdint.h>
 
 #include "dop853.h"
+#include "fl_loads.h"
 #include "flexcore.h"
 
 #ifdef __cplusplus
@@ -123,6 +124,10 @@ FC_API int fp_advance_call(fp_prop *p, fp_advance *a);
 FC_API int fp_set_orbit(fp_prop *p, const fp_orbit *o);
 /* (theta [rad], theta_dot [rad/s], R [m], mu / R^3 [1/s^2]) of orbit o at t: KeplerOrbit.state_scalar */
 FC_API void fp_orbit_state(const fp_orbit *o, double t, double out[4]);
+/* Environment and actuator loads (loads/fl_loads.h, initialized by fl_init; NULL: none) in every right-hand
+ * side and output; FP_ORBIT_KEPLER calls set env->theta and R at each time, and its orbit constants (call
+ * after fp_set_orbit).  env stays owned by the caller.  FP_BAD_INPUT if it is not for this model. */
+FC_API int fp_set_loads(fp_prop *p, fl_env *env);
 /* The breakpoint convention (FP_BREAKPOINTS_*). */
 FC_API int fp_set_convention(fp_prop *p, int convention);
 /* Inputs varying linearly over the next calls (piecewise-linear loads, cut at their corners):

@@ -1,0 +1,338 @@
+"""What every environment and actuator load shares: facets, the evaluation context, the
+generalized-force assembly and the checks of a description.
+
+A load acts on the structure through
+
+- forces F_j [N] at *facets* j: points of a member (undeformed position rho0_j [m] in B and
+  first-order shape Phi_j (3 x n), so rho_j = rho0_j + Phi_j p) with an area A_j [m^2] and a
+  unit normal n_j in B (normals follow B, not the local slope of the deformation);
+- a couple tau [N m] on the whole body (B components);
+- generalized forces Q_k [N or N m] directly on coordinates (thermal moments).
+
+Kane's generalized active forces of the facet forces, with the body's centre of mass r_c and
+S_k = sum_i m_i Psi_ik (the CM moves with p, partial velocity S_k / M):
+
+    tau_cm = sum_j (rho_j - r_c) x F_j + tau,                                   (L1)
+    Q_k    = sum_j Phi_jk . F_j - S_k . (sum_j F_j) / M + Q_direct,k          (L2)
+
+(docs/model.md, "Environment and actuator loads").  The centre of mass keeps its Keplerian
+orbit: the net force is not fed back into the orbit.
+
+Context of one evaluation: time t [s], the state x, and the orbit: the true anomaly theta and
+radius R give the CM position and velocity in N (the perifocal inertial frame of
+flexfmu.orbit: x to periapsis, z along the orbit normal)
+
+    r_N = R (cos theta, sin theta, 0),   v_N = (mu / h) (-sin theta, e + cos theta, 0),
+
+and C_NO = [x_O y_O z_O] = [(0, 0, 1), (cos theta, sin theta, 0), (-sin theta, cos theta, 0)]
+(columns), so that a vector s_N has s_B = C_OB^T C_NO^T s_N.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ..config.errors import Collector, ConfigError, Problem
+from ..dynamics.attitude import quat_to_dcm
+
+#: stride of one facet in the packed doubles: rho0[3], normal[3], area, Phi[3 n]
+FACET_HEAD = 7
+
+
+def finite(v) -> bool:
+    return isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def vec3(c: Collector, key: str, v, nonzero: bool = False) -> bool:
+    """Check that v is 3 finite numbers (and not the zero vector with ``nonzero``)."""
+    ok = isinstance(v, (tuple, list, np.ndarray)) and len(v) == 3 and all(finite(a) for a in v)
+    if not c.check(ok, key, f"must be 3 finite numbers, got {v!r}"):
+        return False
+    if nonzero:
+        return c.check(any(float(a) != 0.0 for a in v), key, "must not be the zero vector")
+    return True
+
+
+def unit(v) -> np.ndarray:
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v)
+
+
+def number(c: Collector, key: str, v, low: Optional[float] = None, *, strict: bool = False,
+           high: Optional[float] = None, unit_text: str = "") -> bool:
+    """Check that v is a finite number (>= low, or > low with ``strict``; <= high)."""
+    if not c.check(finite(v), key, f"must be a finite number{unit_text}, got {v!r}"):
+        return False
+    if low is not None:
+        ok = v > low if strict else v >= low
+        if not c.check(ok, key, f"must be {'>' if strict else '>='} {low:g}{unit_text}, got {v!r}"):
+            return False
+    if high is not None:
+        return c.check(v <= high, key, f"must be <= {high:g}{unit_text}, got {v!r}")
+    return True
+
+
+def from_table(cls, d, where: str, rename: dict | None = None, extra: tuple = ("kind",)):
+    """An instance of the frozen dataclass ``cls`` from a TOML table ``d`` (keys as the fields,
+    ``rename`` maps TOML names to field names); ConfigError with every problem under ``where``
+    (unknown keys included, with the allowed ones)."""
+    import dataclasses
+
+    rename = rename or {}
+    fields = [f.name for f in dataclasses.fields(cls) if not f.name.startswith("_")]
+    inverse = {v: k for k, v in rename.items()}
+    allowed = sorted([inverse.get(f, f) for f in fields] + list(extra))
+    if not isinstance(d, dict):
+        raise ConfigError(Problem(where, f"must be a table, got {type(d).__name__}"))
+    unknown = [Problem(str(k), f"unknown key {k!r}; allowed keys: {', '.join(allowed)}") for k in d
+               if rename.get(k, k) not in fields]
+    kw = {rename.get(k, k): (tuple(tuple(x) if isinstance(x, list) else x for x in v) if isinstance(v, list) else v)
+          for k, v in d.items() if rename.get(k, k) in fields}
+    try:
+        obj = cls(**kw)
+    except ConfigError as e:
+        raise ConfigError(unknown + e.problems).located(where) from None
+    if unknown:
+        raise ConfigError(unknown).located(where)
+    return obj
+
+
+# --------------------------------------------------------------------------- facets
+@dataclass(frozen=True)
+class Facets:
+    """Facets of a load (see the module docstring): rho0 (N, 3) [m], Phi (N, 3, n), area (N,)
+    [m^2], normal (N, 3) unit, all in B."""
+
+    rho0: np.ndarray
+    Phi: np.ndarray
+    area: np.ndarray
+    normal: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return int(self.area.shape[0])
+
+    def positions(self, p: np.ndarray) -> np.ndarray:
+        """rho_j = rho0_j + Phi_j p [m] in B (first-order field)."""
+        return self.rho0 + self.Phi @ p
+
+    def packed(self) -> np.ndarray:
+        """The doubles of the C facet table: per facet rho0[3], normal[3], area, Phi[3][n]."""
+        N, n = self.count, self.Phi.shape[2]
+        out = np.empty((N, FACET_HEAD + 3 * n))
+        out[:, 0:3] = self.rho0
+        out[:, 3:6] = self.normal
+        out[:, 6] = self.area
+        out[:, 7:] = self.Phi.reshape(N, 3 * n)
+        return out.reshape(-1)
+
+
+@dataclass(frozen=True)
+class PointRequest:
+    """A point whose B position and shape a load needs: on ``member`` at ``position`` [m] in
+    that member's frame (resolved as a massless probe of the model)."""
+
+    member: str
+    position: tuple
+
+
+class Probes:
+    """The requested points of every load, resolved by one build of the spacecraft with them
+    added as massless probes (so their kinematics are exactly the model's, to first order)."""
+
+    def __init__(self, model, requests: list[PointRequest]):
+        import dataclasses
+
+        from ..config.model import Point
+        from ..dynamics.structure import build
+
+        self.n = model.layout.n
+        self._index: dict = {}
+        if not requests:
+            self._probes = {}
+            return
+        names = []
+        for r in requests:
+            key = (r.member, tuple(float(v) for v in r.position))
+            if key not in self._index:
+                self._index[key] = f"envload{len(self._index)}"
+                names.append((self._index[key], r))
+        sc = model.spacecraft
+        pts = tuple(Point(nm, r.member, tuple(float(v) for v in r.position)) for nm, r in names)
+        augmented = build(dataclasses.replace(sc, points=tuple(sc.points) + pts))
+        if augmented.layout.n != self.n:      # pragma: no cover - a probe adds no coordinate
+            raise RuntimeError("load probes changed the coordinates")
+        self._probes = augmented.probes
+
+    def point(self, member: str, position) -> tuple[np.ndarray, np.ndarray]:
+        """(rho0 (3,) [m], Phi (3, n)) in B of a requested point: its first-order shape in p.  (The
+        model's tables are over the field coordinates u, where a hinge k has u_k = sin p_k and an
+        extra 1 - cos p_k; to first order in p these are the first n columns.)"""
+        ps = self._probes[self._index[(member, tuple(float(v) for v in position))]]
+        return ps.rho0[0].copy(), ps.Phi[0][:, :self.n].copy()
+
+    def vector(self, member: str, v) -> np.ndarray:
+        """A vector given in ``member``'s frame, in B (from the probes at v and at the origin)."""
+        return self.point(member, v)[0] - self.point(member, (0.0, 0.0, 0.0))[0]
+
+
+def check_member(sc, c: Collector, member: str, key: str = "member") -> None:
+    """Problems of a load's ``member``: it must exist and must not deploy."""
+    from ..config.model import CENTRAL
+
+    if not c.check(isinstance(member, str) and bool(member), key, f"must be a member name or 'Bc', got {member!r}"):
+        return
+    if member == CENTRAL:
+        return
+    names = [m.name for m in sc.members]
+    if not c.check(member in names, key, f"member {member!r} does not exist (members: {', '.join(names) or 'none'}, "
+                   f"or 'Bc')"):
+        return
+    if sc.member(member).deploy is not None:
+        c.add(key, f"{member!r} deploys: loads on a deploying member are not supported (their facets would "
+              "stay at the initial length)")
+
+
+def member_surface(sc, member: str, facets: int, area: Optional[float], normal, position) -> tuple:
+    """(point requests, areas, normal in the member frame) of a member's surface split into
+    ``facets`` equal lengths along its axis (facet centres on the centreline) or, on ``Bc``,
+    one facet at ``position``.  ``area`` [m^2] default: length x width of a plate."""
+    from ..config.model import CENTRAL
+
+    if member == CENTRAL:
+        return [PointRequest(member, tuple(position))], np.array([float(area)]), normal
+    m = sc.member(member)
+    L = m.length
+    A = float(area) if area is not None else L * m.width
+    xs = (np.arange(facets) + 0.5) / facets * L
+    reqs = [PointRequest(member, (float(x), 0.0, 0.0)) for x in xs]
+    return reqs, np.full(facets, A / facets), normal
+
+
+def surface_problems(sc, c: Collector, member: str, area, facets, position) -> None:
+    """Problems of the surface keys shared by srp and drag."""
+    from ..config.model import CENTRAL
+
+    check_member(sc, c, member)
+    if area is not None:
+        number(c, "area", area, 0.0, unit_text=" m^2")
+    number(c, "facets", facets, 1.0)
+    if finite(facets) and int(facets) != facets:
+        c.add("facets", f"must be an integer, got {facets!r}")
+    if member == CENTRAL:
+        c.check(area is not None, "area", "is required on 'Bc' (the central body has no plate to take it from)")
+        vec3(c, "position", position)
+    elif isinstance(member, str) and member in [m.name for m in sc.members] and area is None:
+        m = sc.member(member)
+        c.check(m.type == "plate" and m.width > 0, "area",
+                f"is required: {member!r} is a {m.type} without width (the default area is length x width "
+                "of a plate)")
+
+
+# --------------------------------------------------------------------------- context
+@dataclass(frozen=True)
+class Context:
+    """One evaluation: t [s], p, p_dot, omega_BN_B [rad/s], C_BN (N -> B), the CM position r_N [m]
+    and velocity v_N [m/s] in N, the CM r_c [m] in B, S_p (3, n) [kg], the mass M [kg]."""
+
+    t: float
+    p: np.ndarray
+    pd: np.ndarray
+    w: np.ndarray
+    C_BN: np.ndarray
+    r_N: np.ndarray
+    v_N: np.ndarray
+    r_c: np.ndarray
+    S_p: np.ndarray
+    M: float
+
+    @property
+    def R(self) -> float:
+        return float(np.linalg.norm(self.r_N))
+
+
+def orbit_frame(theta: float) -> np.ndarray:
+    """C_NO: the columns x_O (orbit normal), y_O (local vertical), z_O (local horizontal) in N."""
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([[0.0, c, -s], [0.0, s, c], [1.0, 0.0, 0.0]])
+
+
+def mu_over_h(orbit) -> float:
+    """mu / h [m/s] of the orbit's velocity; 0 in free flight (mu = h = 0: the CM at rest in N at
+    the distance ``a``, where the environment is evaluated)."""
+    return orbit.mu / orbit.h if orbit.h > 0.0 else 0.0
+
+
+def context(model, t: float, x: np.ndarray, orbit) -> Context:
+    """The :class:`Context` of state x at t [s] on ``orbit`` (a KeplerOrbit), with r_c and S_p
+    from the reference kinematics (:func:`flexfmu.dynamics.eom.mass_terms`)."""
+    from ..dynamics import eom
+
+    lay = model.layout
+    n = lay.n
+    p, pd = x[7:7 + n], x[7 + n:7 + 2 * n]
+    theta, _, _, R, _ = orbit.state_scalar(t)
+    C_NB = orbit_frame(theta) @ quat_to_dcm(x[0:4] / np.linalg.norm(x[0:4]))
+    r_N = R * np.array([math.cos(theta), math.sin(theta), 0.0])
+    v_N = mu_over_h(orbit) * np.array([-math.sin(theta), orbit.e + math.cos(theta), 0.0])
+    kin = eom.kinematics(model, t, p, pd)
+    mt = eom.mass_terms(model, kin)
+    return Context(float(t), p, pd, x[4:7].copy(), C_NB.T, r_N, v_N, mt.r_c, mt.S_p, model.mass)
+
+
+def eclipsed(r_N: np.ndarray, sun_N: np.ndarray, radius: float) -> bool:
+    """Cylindrical shadow: behind the body (r . s < 0) and within ``radius`` [m] of the Sun line."""
+    along = float(r_N @ sun_N)
+    if along >= 0.0:
+        return False
+    perp = r_N - along * sun_N
+    return float(perp @ perp) < radius * radius
+
+
+# --------------------------------------------------------------------------- assembly
+@dataclass
+class Accumulator:
+    """Sums of one evaluation: net facet force F [N], its moment about O_c tau_O [N m], Phi^T F
+    (n,) and the couples and direct generalized forces."""
+
+    F: np.ndarray
+    tau_O: np.ndarray
+    PhiF: np.ndarray
+    couple: np.ndarray
+    Q: np.ndarray
+
+    @classmethod
+    def zero(cls, n: int) -> "Accumulator":
+        return cls(np.zeros(3), np.zeros(3), np.zeros(n), np.zeros(3), np.zeros(n))
+
+    def force(self, rho: np.ndarray, Phi: np.ndarray, F: np.ndarray) -> None:
+        """A force F [N] (B) at the point rho [m] of first-order shape Phi (3 x n)."""
+        self.F += F
+        self.tau_O += np.cross(rho, F)
+        self.PhiF += Phi.T @ F
+
+    def generalized(self, ctx: Context) -> tuple[np.ndarray, np.ndarray]:
+        """(tau_cm (3,) [N m], Q (n,)): eqs. (L1), (L2)."""
+        tau = self.tau_O - np.cross(ctx.r_c, self.F) + self.couple
+        Q = self.PhiF - ctx.S_p.T @ self.F / ctx.M + self.Q
+        return tau, Q
+
+
+# --------------------------------------------------------------------------- a resolved load
+@dataclass(frozen=True)
+class Resolved:
+    """A load bound to a model: what both evaluations read.  ``kind`` (registry name), ``name``
+    (prefix of its inputs), ``facets`` (or None), ``par`` the packed parameters (the C layout of
+    its kind), ``inputs`` the names of its inputs and ``defaults`` their values, ``spec`` the
+    description it came from."""
+
+    kind: str
+    name: str
+    facets: Optional[Facets]
+    par: np.ndarray
+    inputs: tuple
+    defaults: np.ndarray
+    spec: object

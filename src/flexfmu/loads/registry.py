@@ -1,0 +1,214 @@
+"""The registry of environment and actuator loads, and a spacecraft's loads bound to its model.
+
+Each kind is one module of this package (the readable reference: its description, eqs. and
+``apply``) and one C file of ``native/c/loads/`` (its compiled twin, listed in the C registry
+``FL_KINDS`` of ``fl_loads.c``).  Adding a kind touches only its two files and the two
+registries (:data:`ENVIRONMENT` / :data:`ACTUATORS` here, ``FL_KINDS`` there).
+
+- :func:`from_mapping`: a ``[[environment]]`` / ``[[actuators]]`` TOML table -> a description.
+- :class:`Environment`: the descriptions of a spacecraft resolved on its model (facets,
+  packed parameters, inputs): :meth:`Environment.generalized_force` is the reference
+  evaluation (eqs. L1, L2 of :mod:`flexfmu.loads.envbase`), :meth:`Environment.packed` the
+  data of the compiled twin.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ..config.errors import Collector, ConfigError, Problem
+from . import cmg, drag, magnetic, srp, thermal, thruster
+from .envbase import Accumulator, Probes, context, from_table
+
+#: [[environment]] kinds: module (KIND, PAR, INPUTS, resolve, apply) and its description class
+ENVIRONMENT = {
+    srp.KIND: (srp, srp.SolarPressure),
+    drag.KIND: (drag, drag.Drag),
+    magnetic.KIND: (magnetic, magnetic.MagneticTorque),
+    thermal.KIND: (thermal, thermal.ThermalBending),
+}
+#: [[actuators]] kinds
+ACTUATORS = {
+    thruster.KIND: (thruster, thruster.Thruster),
+    cmg.KIND: (cmg, cmg.ControlMomentGyro),
+}
+TABLES = {"environment": ENVIRONMENT, "actuators": ACTUATORS}
+FL_MAGIC = 0x4C464C46          # "FLFL" as a little-endian int32 (c/loads/fl_loads.h)
+FL_VERSION = 1
+FL_HEADER_INTS = 8
+FL_ROW_INTS = 6
+
+
+def kinds() -> dict:
+    """Every kind name -> (module, description class)."""
+    return {**ENVIRONMENT, **ACTUATORS}
+
+
+def from_mapping(d, where: str, table: str = "environment"):
+    """The description of one ``[[environment]]`` / ``[[actuators]]`` table (``kind`` picks the
+    class); ConfigError with every problem under ``where`` (e.g. 'environment[0]')."""
+    reg = TABLES[table]
+    if not isinstance(d, dict):
+        raise ConfigError(Problem(where, f"must be a table, got {type(d).__name__}"))
+    kind = d.get("kind")
+    if "kind" not in d:
+        raise ConfigError(Problem("kind", f"missing: every [[{table}]] table needs a kind, one of "
+                                  f"{', '.join(map(repr, reg))}")).located(where)
+    if kind not in reg:
+        other = [t for t, r in TABLES.items() if kind in r and t != table]
+        hint = f" ({kind!r} belongs in [[{other[0]}]])" if other else ""
+        raise ConfigError(Problem("kind", f"must be one of {', '.join(map(repr, reg))}, got {kind!r}{hint}")
+                          ).located(where)
+    _, cls = reg[kind]
+    return from_table(cls, {k: v for k, v in d.items() if k != "kind"}, where)
+
+
+def check_in(sc, c: Collector) -> None:
+    """Problems of the spacecraft's environment and actuator descriptions that need the rest of
+    it (members, default areas), keys under environment[i] / actuators[i]; duplicate names."""
+    names: dict = {}
+    for table in TABLES:
+        for i, spec in enumerate(getattr(sc, table, ())):
+            where = f"{table}[{i}]"
+            if not isinstance(spec, tuple(cls for _, cls in TABLES[table].values())):
+                c.add(where, f"must be one of the {table} descriptions ({', '.join(TABLES[table])}), got "
+                      f"{type(spec).__name__}")
+                continue
+            sub = Collector()
+            if getattr(sc, "system_modes", None) is not None and spec.requests(sc):
+                sub.add("", "loads on member surfaces and points need the component-mode description (members), "
+                        "not [system_modes]")
+                c.problems.extend(p.located(where) for p in sub.problems)
+                continue
+            spec.problems_in(sc, sub)
+            c.problems.extend(p.located(where) for p in sub.problems)
+            nm = default_name(sc, table, i)
+            if nm in names:
+                c.add(f"{where}.name", f"duplicate load name {nm!r} (also {names[nm]}): their inputs would collide")
+            names[nm] = where
+
+
+def default_name(sc, table: str, i: int) -> str:
+    """The load's ``name``, or <kind><k> (k counting the loads of that kind, from 1)."""
+    specs = getattr(sc, table)
+    spec = specs[i]
+    if spec.name:
+        return spec.name
+    kind = _kind_of(spec)
+    k = sum(1 for s in specs[:i + 1] if _kind_of(s) == kind)
+    return f"{kind}{k}"
+
+
+def _kind_of(spec) -> str:
+    for kind, (_, cls) in kinds().items():
+        if isinstance(spec, cls):
+            return kind
+    raise TypeError(f"not a load description: {type(spec).__name__}")
+
+
+@dataclass(frozen=True)
+class Environment:
+    """A spacecraft's environment and actuator loads resolved on ``model``: ``loads`` (Resolved),
+    ``input_names`` ('<name>.<input>') with ``offsets`` of each load's inputs and their
+    ``defaults``."""
+
+    model: object
+    loads: tuple
+    input_names: tuple
+    offsets: tuple
+    defaults: np.ndarray
+
+    @property
+    def n_inputs(self) -> int:
+        return len(self.input_names)
+
+    def inputs_of(self, u: np.ndarray, i: int) -> np.ndarray:
+        return u[self.offsets[i]:self.offsets[i] + len(self.loads[i].inputs)]
+
+    def inputs_at(self, t: float) -> np.ndarray:
+        """The input vector at t [s]: the defaults, with the inputs of every kind that has a
+        schedule (its module's ``schedule(spec, t)``: thruster throttles, CMG gimbal angles)."""
+        u = self.defaults.copy()
+        for i, ld in enumerate(self.loads):
+            sched = getattr(kinds()[ld.kind][0], "schedule", None)
+            if sched is not None:
+                u[self.offsets[i]:self.offsets[i] + len(ld.inputs)] = sched(ld.spec, t)
+        return u
+
+    def breaks(self, stop_time: float) -> list:
+        """Every switching time of a schedule (the descriptions' ``breaks()``) inside (0, stop_time)
+        [s], sorted: the integration restarts there."""
+        return sorted({float(t) for ld in self.loads if hasattr(ld.spec, "breaks") for t in ld.spec.breaks()
+                       if 0.0 < t < stop_time})
+
+    def generalized_force(self, t: float, x: np.ndarray, orbit, u: Optional[np.ndarray] = None):
+        """Reference evaluation: (tau_cm (3,) [N m] about the CM in B, Q (n,)) of every load at
+        state x, time t [s] on ``orbit`` with inputs ``u`` (default :meth:`inputs_at`)."""
+        u = self.inputs_at(t) if u is None else np.asarray(u, float)
+        ctx = context(self.model, t, x, orbit)
+        acc = Accumulator.zero(self.model.layout.n)
+        for i, ld in enumerate(self.loads):
+            kinds()[ld.kind][0].apply(ld, ctx, self.inputs_of(u, i), acc)
+        return acc.generalized(ctx)
+
+    def packed(self, kind_index) -> tuple[np.ndarray, np.ndarray]:
+        """(iv int32, dv float64): the data of c/loads/fl_loads.h.  ``kind_index(name)`` gives
+        the C registry index of a kind."""
+        n = self.model.layout.n
+        rows, dv = [], []
+        for i, ld in enumerate(self.loads):
+            fac = ld.facets.packed() if ld.facets is not None else np.zeros(0)
+            off_f = len(dv)
+            dv.extend(fac.tolist())
+            off_p = len(dv)
+            dv.extend(np.asarray(ld.par, float).tolist())
+            rows.append([kind_index(ld.kind), ld.facets.count if ld.facets is not None else 0, off_f,
+                         len(ld.par), off_p, self.offsets[i]])
+        n_ints = FL_HEADER_INTS + FL_ROW_INTS * len(rows)
+        head = [FL_MAGIC, FL_VERSION, FL_HEADER_INTS, n_ints, len(dv), n, len(self.loads), self.n_inputs]
+        iv = np.array(head + [v for r in rows for v in r], np.int32)
+        return iv, np.array(dv, float)
+
+
+def resolve(model, environment=None, actuators=None) -> Optional[Environment]:
+    """The :class:`Environment` of ``model``'s spacecraft (or of the given descriptions); None
+    when there is no load."""
+    sc = model.spacecraft
+    env = tuple(getattr(sc, "environment", ()) if environment is None else environment)
+    act = tuple(getattr(sc, "actuators", ()) if actuators is None else actuators)
+    if not env and not act:
+        return None
+    import dataclasses
+
+    # names and checks need the descriptions on the spacecraft
+    sc2 = dataclasses.replace(sc, environment=env, actuators=act) if (environment is not None
+                                                                      or actuators is not None) else sc
+    c = Collector()
+    check_in(sc2, c)
+    c.raise_if_any()
+    specs = [(t, i, s) for t, group in (("environment", env), ("actuators", act)) for i, s in enumerate(group)]
+    probes = Probes(model, [r for _, _, s in specs for r in s.requests(sc2)])
+    loads, names, offsets, defaults = [], [], [], []
+    for table, i, spec in specs:
+        name = default_name(sc2, table, i)
+        mod = kinds()[_kind_of(spec)][0]
+        ld = mod.resolve(spec, model, probes, name)
+        offsets.append(len(names))
+        names += [f"{name}.{v}" for v in ld.inputs]
+        defaults += list(ld.defaults)
+        loads.append(ld)
+    return Environment(model, tuple(loads), tuple(names), tuple(offsets), np.array(defaults, float))
+
+
+def refuse_in_fmu(sc, file: str = "") -> None:
+    """ConfigError naming ``file`` and the table when ``sc`` has environment or actuator loads:
+    the FMUs do not evaluate them yet (their orbit is an input without the CM position), and a
+    load that is accepted must not be silently dropped."""
+    problems = [Problem(f"{table}[0]", f"[[{table}]] loads ({', '.join(sorted({_kind_of(s) for s in specs}))}) are "
+                        "evaluated by flexfmu simulate only, not in FMUs yet: remove them to build an FMU",
+                        file or None)
+                for table, specs in (("environment", sc.environment), ("actuators", sc.actuators)) if specs]
+    if problems:
+        raise ConfigError(problems)

@@ -1,0 +1,114 @@
+"""Solar radiation pressure on a member's surface (flat plate, both sides).
+
+Per facet of area A and unit normal n (B), with s the unit vector towards the Sun in B and
+cos(theta) = |n . s| (the lit side's normal n' = sign(n . s) n):
+
+    F = -nu P A cos(theta) [ (1 - rho_s) s + 2 (rho_s cos(theta) + rho_d / 3) n' ]      (S1)
+
+(Montenbruck & Gill, *Satellite Orbits*, 2000, eq. 3.73 with a Lambertian diffuse part;
+Wertz, *Spacecraft Attitude Determination and Control*, 1978, sec. 17.2).  P [N/m^2] the
+radiation pressure (4.56e-6 at 1 AU), rho_s, rho_d the specular and diffuse reflectivities
+(absorbed 1 - rho_s - rho_d), nu the shadow function: 0 inside the cylindrical shadow of the
+central body (radius ``shadow_radius``, the CM behind it: r . s < 0 and
+|r - (r . s) s| < radius), else 1.  The Sun direction is fixed in the inertial frame N
+(``sun``, the input ``<name>.sun_x/y/z``); no self-shadowing between members.
+
+TOML: ``[[environment]] kind = "srp"`` with the keys of :class:`SolarPressure`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ..config.errors import Collector
+from ..orbit import R_EARTH
+from .envbase import (Accumulator, Context, Facets, PointRequest, Probes, Resolved, eclipsed, finite,
+                      member_surface, number, surface_problems, unit, vec3)
+
+KIND = "srp"
+#: C parameter layout (c/loads/fl_srp.c): pressure, rho_s, rho_d, eclipse flag, shadow radius
+PAR = ("pressure", "specular", "diffuse", "eclipse", "shadow_radius")
+INPUTS = ("sun_x", "sun_y", "sun_z")
+SOLAR_PRESSURE_1AU = 4.56e-6        # N/m^2 (solar flux 1367 W/m^2 / c)
+
+
+@dataclass(frozen=True)
+class SolarPressure:
+    """SRP on ``member`` (a plate's length x width by default, or ``area`` [m^2]), split into
+    ``facets`` along its axis, normal ``normal`` in the member frame (default its z, a plate's
+    normal); on ``Bc`` one facet at ``position`` [m] (area required).  ``specular``,
+    ``diffuse`` reflectivities (sum <= 1), ``pressure`` [N/m^2], ``sun`` the direction to the
+    Sun in N, ``eclipse`` whether the cylindrical shadow of radius ``shadow_radius`` [m] applies.
+    ``name``: the prefix of its FMU inputs (default srp<i>)."""
+
+    member: str = ""
+    name: str = ""
+    area: Optional[float] = None
+    normal: tuple = (0.0, 0.0, 1.0)
+    position: tuple = (0.0, 0.0, 0.0)
+    facets: int = 8
+    specular: float = 0.0
+    diffuse: float = 0.0
+    pressure: float = SOLAR_PRESSURE_1AU
+    sun: tuple = (1.0, 0.0, 0.0)
+    eclipse: bool = True
+    shadow_radius: float = R_EARTH
+
+    def __post_init__(self):
+        c = Collector()
+        vec3(c, "normal", self.normal, nonzero=True)
+        vec3(c, "sun", self.sun, nonzero=True)
+        number(c, "pressure", self.pressure, 0.0, unit_text=" N/m^2")
+        ok = number(c, "specular", self.specular, 0.0, high=1.0) & number(c, "diffuse", self.diffuse, 0.0, high=1.0)
+        if ok:
+            c.check(self.specular + self.diffuse <= 1.0, "diffuse",
+                    f"specular + diffuse = {self.specular + self.diffuse:g} must be <= 1 (the rest is absorbed)")
+        c.check(isinstance(self.eclipse, bool), "eclipse", f"must be true or false, got {self.eclipse!r}")
+        number(c, "shadow_radius", self.shadow_radius, 0.0, unit_text=" m")
+        c.check(isinstance(self.name, str), "name", f"must be a string, got {self.name!r}")
+        c.raise_if_any()
+
+    def problems_in(self, sc, c: Collector) -> None:
+        """Problems that need the spacecraft (the member, the default area)."""
+        surface_problems(sc, c, self.member, self.area, self.facets, self.position)
+
+    def requests(self, sc):
+        reqs = member_surface(sc, self.member, int(self.facets), self.area, self.normal, self.position)[0]
+        return reqs + [PointRequest(self.member, (0.0, 0.0, 0.0)), PointRequest(self.member, tuple(unit(self.normal)))]
+
+
+def resolve(spec: SolarPressure, model, probes: Probes, name: str) -> Resolved:
+    reqs, areas, normal = member_surface(model.spacecraft, spec.member, int(spec.facets), spec.area, spec.normal,
+                                         spec.position)
+    pts = [probes.point(r.member, r.position) for r in reqs]
+    n_B = unit(probes.vector(spec.member, unit(normal)))
+    facets = Facets(np.array([p[0] for p in pts]), np.array([p[1] for p in pts]), areas,
+                    np.tile(n_B, (len(pts), 1)))
+    par = np.array([spec.pressure, spec.specular, spec.diffuse, 1.0 if spec.eclipse else 0.0, spec.shadow_radius])
+    return Resolved(KIND, name, facets, par, INPUTS, np.array(unit(spec.sun)), spec)
+
+
+def facet_force(P: float, rho_s: float, rho_d: float, area: float, n: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Eq. (S1) without the shadow: the force [N] on a flat facet lit from s (unit, B)."""
+    c = float(n @ s)
+    if c < 0.0:
+        n, c = -n, -c
+    return -P * area * c * ((1.0 - rho_s) * s + 2.0 * (rho_s * c + rho_d / 3.0) * n)
+
+
+def apply(res: Resolved, ctx: Context, u: np.ndarray, acc: Accumulator) -> None:
+    """Add the SRP forces at state ``ctx`` with inputs ``u`` (the Sun direction in N, any length)."""
+    P, rho_s, rho_d, ecl, radius = res.par
+    norm = float(np.linalg.norm(u))
+    if not (finite(norm) and norm > 0.0):
+        return                                  # no Sun direction: no pressure (documented)
+    s_N = np.asarray(u, float) / norm
+    if ecl and eclipsed(ctx.r_N, s_N, radius):
+        return
+    s_B = ctx.C_BN @ s_N
+    f = res.facets
+    rho = f.positions(ctx.p)
+    for j in range(f.count):
+        acc.force(rho[j], f.Phi[j], facet_force(P, rho_s, rho_d, f.area[j], f.normal[j], s_B))

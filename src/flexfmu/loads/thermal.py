@@ -1,0 +1,188 @@
+"""Thermal bending of a boom heated by the Sun: quasi-static thermal curvature.
+
+A thin-walled tube (radius r, wall h) lit by the solar flux S at incidence beta from its
+normal absorbs alpha_s S cos(beta) max(cos phi, 0) around its circumference; the first
+harmonic of that, alpha_s S cos(beta) / 2 cos(phi), drives the temperature perturbation
+T_m cos(phi) across the section.  Its heat balance, linearized about the mean temperature T
+(conduction around the wall k, radiation eps sigma T^4),
+
+    rho c h dT_m/dt = -(k h / r^2 + 4 eps sigma T^3) T_m + alpha_s S cos(beta) / 2     (H1)
+
+(Thornton & Kim, "Mechanism of thermally induced vibrations of a flexible boom",
+J. Spacecraft Rockets 30(4), 1993; the quasi-static, uncoupled form of Boley, "Approximate
+analyses of thermally induced vibrations of beams and plates", J. Appl. Mech. 39, 1972)
+settles at T_m* = alpha_s S cos(beta) / (2 (k h / r^2 + 4 eps sigma T^3)) with the time
+constant tau = rho c h / (k h / r^2 + 4 eps sigma T^3).  The thermal moment
+M_T = E alpha_T int T y dA = E I alpha_T T_m / r gives the thermal curvature
+
+    kappa = kappa0 cos(beta),  kappa0 = alpha_T T_m*(beta = 0) / r                    (H2)
+
+directed away from the Sun (the lit side expands): kappa_vec = -kappa0 nu s_perp, with
+s_perp = s - (s . e1) e1 the Sun direction across the axis e1 (|s_perp| = cos(beta)) and nu
+the cylindrical shadow function.  Quasi-static: T_m follows the Sun at once (tau small
+against the attitude motion); the first-order lag of (H1) is not modelled.
+
+The strain energy 1/2 int EI (w'' - kappa)^2 ds gives, on each own bending coordinate p_k of
+the member (shape d_k f_k(s / L), tip-normalized),
+
+    Q_k = (kappa_vec . d_k) (1 / L) int_0^1 EI(xi) f_k''(xi) dxi                      (H3)
+
+(= EI kappa f_k'(1) / L for a uniform member): a self-equilibrated load, no net force or
+torque.  With a uniform kappa the static tip deflection converges to kappa L^2 / 2.
+
+TOML: ``[[environment]] kind = "thermal"`` with the keys of :class:`ThermalBending`; the Sun
+direction is the input ``<name>.sun_x/y/z``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ..config.errors import Collector
+from ..orbit import R_EARTH
+from .envbase import Accumulator, Context, PointRequest, Probes, Resolved, check_member, eclipsed, finite, number, \
+    unit, vec3
+
+KIND = "thermal"
+#: C parameter layout (c/loads/fl_thermal.c): kappa0, eclipse, shadow radius, e1[3], count,
+#: then per coordinate (index, d[3], g)
+PAR = ("curvature", "eclipse", "shadow_radius", "e1_x", "e1_y", "e1_z", "count")
+INPUTS = ("sun_x", "sun_y", "sun_z")
+STEFAN_BOLTZMANN = 5.670374419e-8       # W m^-2 K^-4
+SOLAR_FLUX_1AU = 1361.0                 # W/m^2
+_PHYSICAL = ("absorptivity", "radius", "thickness", "conductivity", "emissivity", "temperature", "expansion")
+
+
+@dataclass(frozen=True)
+class ThermalBending:
+    """Quasi-static thermal bending of ``member`` (a beam or plate with bending modes): either
+    ``curvature`` kappa0 [1/m] at normal incidence, or the tube's ``absorptivity`` alpha_s,
+    ``radius`` r [m], ``thickness`` h [m], ``conductivity`` k [W/(m K)], ``emissivity`` eps,
+    mean ``temperature`` T [K], ``expansion`` alpha_T [1/K] and ``solar_flux`` S [W/m^2]
+    (eq. H1-H2).  ``sun`` the direction to the Sun in N, ``eclipse``/``shadow_radius`` as srp."""
+
+    member: str = ""
+    name: str = ""
+    curvature: Optional[float] = None
+    absorptivity: Optional[float] = None
+    radius: Optional[float] = None
+    thickness: Optional[float] = None
+    conductivity: Optional[float] = None
+    emissivity: Optional[float] = None
+    temperature: Optional[float] = None
+    expansion: Optional[float] = None
+    solar_flux: float = SOLAR_FLUX_1AU
+    sun: tuple = (1.0, 0.0, 0.0)
+    eclipse: bool = True
+    shadow_radius: float = R_EARTH
+
+    def __post_init__(self):
+        c = Collector()
+        given = [k for k in _PHYSICAL if getattr(self, k) is not None]
+        if self.curvature is not None:
+            number(c, "curvature", self.curvature, unit_text=" 1/m")
+            for k in given:
+                c.add(k, "not used with 'curvature' (give either curvature or the tube's physical properties)")
+        else:
+            missing = [k for k in _PHYSICAL if k not in given]
+            c.check(not missing, "curvature", f"give 'curvature' [1/m] or all of {', '.join(_PHYSICAL)} "
+                    f"(missing: {', '.join(missing)})")
+            for k in given:
+                number(c, k, getattr(self, k), 0.0, strict=k in ("radius", "thickness", "temperature"))
+            for k in ("absorptivity", "emissivity"):
+                if k in given and finite(getattr(self, k)):
+                    c.check(getattr(self, k) <= 1.0, k, f"must be <= 1, got {getattr(self, k)!r}")
+        number(c, "solar_flux", self.solar_flux, 0.0, unit_text=" W/m^2")
+        vec3(c, "sun", self.sun, nonzero=True)
+        c.check(isinstance(self.eclipse, bool), "eclipse", f"must be true or false, got {self.eclipse!r}")
+        number(c, "shadow_radius", self.shadow_radius, 0.0, unit_text=" m")
+        c.check(isinstance(self.name, str), "name", f"must be a string, got {self.name!r}")
+        c.raise_if_any()
+
+    @property
+    def kappa0(self) -> float:
+        """kappa0 [1/m] (eq. H2)."""
+        if self.curvature is not None:
+            return float(self.curvature)
+        return self.expansion * self.amplitude / self.radius
+
+    @property
+    def _loss(self) -> float:
+        return self.conductivity * self.thickness / self.radius ** 2 + \
+            4.0 * self.emissivity * STEFAN_BOLTZMANN * self.temperature ** 3
+
+    @property
+    def amplitude(self) -> float:
+        """T_m* [K] at normal incidence (eq. H1, steady)."""
+        return self.absorptivity * self.solar_flux / (2.0 * self._loss)
+
+    def problems_in(self, sc, c: Collector) -> None:
+        check_member(sc, c, self.member)
+        if self.member == "Bc" or self.member not in [m.name for m in sc.members]:
+            if self.member == "Bc":
+                c.add("member", "thermal bending acts on a member's bending coordinates, not on 'Bc'")
+            return
+        m = sc.member(self.member)
+        if not (m.modes.y or m.modes.z) or m.type == "rigid":
+            c.add("member", f"{self.member!r} has no bending modes (thermal bending needs modes.y or modes.z)")
+        elif m.shape_functions != "analytic":
+            c.add("member", f"{self.member!r} uses shape_functions = {m.shape_functions!r}: thermal bending "
+                  "needs the analytic shapes")
+
+    def requests(self, sc):
+        L = sc.member(self.member).length
+        return [PointRequest(self.member, (0.0, 0.0, 0.0)), PointRequest(self.member, (L, 0.0, 0.0))]
+
+
+def _coordinates(model, spec: ThermalBending, probes: Probes):
+    """Per own bending coordinate of the member: (index k, d_k (3,) in B, g_k [N m^2 / m] of eq. H3)."""
+    from ..dynamics import shapes
+
+    m = model.spacecraft.member(spec.member)
+    L = m.length
+    _, Phi_tip = probes.point(spec.member, (L, 0.0, 0.0))
+    _, Phi_root = probes.point(spec.member, (0.0, 0.0, 0.0))
+    xg, wg = shapes.gauss01(48)
+    rows = []
+    for k, cd in enumerate(model.layout.coordinates):
+        if cd.member != spec.member or cd.kind not in ("bending_y", "bending_z"):
+            continue
+        EI = m.EI_y if cd.kind == "bending_y" else m.EI_z
+        g = float(np.sum(EI(xg) * shapes.bending(cd.order, xg)[2] * wg)) / L
+        rows.append((k, unit(Phi_tip[:, k] - Phi_root[:, k]), g))
+    return rows
+
+
+def resolve(spec: ThermalBending, model, probes: Probes, name: str) -> Resolved:
+    L = model.spacecraft.member(spec.member).length
+    e1 = unit(probes.vector(spec.member, (L, 0.0, 0.0)))
+    rows = _coordinates(model, spec, probes)
+    par = [spec.kappa0, 1.0 if spec.eclipse else 0.0, spec.shadow_radius, *e1, float(len(rows))]
+    for k, d, g in rows:
+        par += [float(k), *d, g]
+    return Resolved(KIND, name, None, np.array(par), INPUTS, np.array(unit(spec.sun)), spec)
+
+
+def curvature_B(res: Resolved, ctx: Context, u: np.ndarray) -> np.ndarray:
+    """kappa_vec [1/m] in B (eq. H2) for the Sun direction ``u`` (N)."""
+    kappa0, ecl, radius = res.par[0:3]
+    e1 = res.par[3:6]
+    norm = float(np.linalg.norm(u))
+    if not (finite(norm) and norm > 0.0):
+        return np.zeros(3)
+    s_N = np.asarray(u, float) / norm
+    if ecl and eclipsed(ctx.r_N, s_N, radius):
+        return np.zeros(3)
+    s_B = ctx.C_BN @ s_N
+    return -kappa0 * (s_B - float(s_B @ e1) * e1)
+
+
+def apply(res: Resolved, ctx: Context, u: np.ndarray, acc: Accumulator) -> None:
+    """Add the generalized forces of eq. (H3)."""
+    kappa = curvature_B(res, ctx, u)
+    count = int(res.par[6])
+    for i in range(count):
+        row = res.par[7 + 5 * i: 12 + 5 * i]
+        acc.Q[int(row[0])] += float(kappa @ row[1:4]) * row[4]
