@@ -19,12 +19,13 @@ from flexfmu.dynamics.structure import build
 from flexfmu.orbit import KeplerOrbit
 from flexfmu.simulate import simulate
 
-SCRIPT = Path(__file__).parent / "tools" / "libcosim_run.py"
+SCRIPT = Path(__file__).parent / "tools" / "foreign_hosts_run.py"
 E, STEPS = 0.05, 120
 
 
 def test_libcosim_runs_the_fmus_and_agrees(fmu_dir):
-    proc = subprocess.run([sys.executable, str(SCRIPT), str(fmu_dir), str(E), str(STEPS)],
+    proc = subprocess.run([sys.executable, str(SCRIPT), "libcosim", str(fmu_dir / "sfu.fmu"), str(fmu_dir / "orbit.fmu"),
+                           str(E), str(STEPS)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     line = [l for l in proc.stdout.splitlines() if l.startswith("RESULT ")][-1]

@@ -43,3 +43,49 @@ def make(native_extracted):
     f = Factory(native_extracted)
     yield f
     f.close()
+
+
+@pytest.fixture(scope="session")
+def native3_dir(tmp_path_factory):
+    """The FMI 3.0 native FMUs (sfu, pmc), built once per session."""
+    from flexfmu.fmi.native_build import build_native_fmu
+    from flexfmu.native import build as core_build
+
+    if core_build.find_compiler() is None:  # pragma: no cover - every CI image has cc
+        pytest.skip("no C compiler: native FMUs are compiled")
+    out = tmp_path_factory.mktemp("native_fmus3")
+    for name in ("sfu", "pmc"):
+        build_native_fmu(name, out, fmi_version=3)
+    return out
+
+
+@pytest.fixture(scope="session")
+def native3_fmus(native3_dir):
+    return {p.stem: p for p in native3_dir.glob("*.fmu")}
+
+
+@pytest.fixture(scope="session")
+def native3_extracted(native3_fmus):
+    from fmpy import extract, read_model_description
+
+    return {name: (read_model_description(str(p)), extract(str(p))) for name, p in native3_fmus.items()}
+
+
+@pytest.fixture(scope="session")
+def native_small_fmus(tmp_path_factory):
+    """The native orbit and controller (sfu) FMUs, built once per session: {"orbit": path, "controller": path}."""
+    from flexfmu.fmi.native_small import build_native_controller_fmu, build_native_orbit_fmu
+    from flexfmu.native import build as core_build
+
+    if core_build.find_compiler() is None:  # pragma: no cover
+        pytest.skip("no C compiler: native FMUs are compiled")
+    out = tmp_path_factory.mktemp("native_small")
+    return {"orbit": build_native_orbit_fmu(out), "controller": build_native_controller_fmu(out, "sfu")}
+
+
+@pytest.fixture(scope="session")
+def python_controller_fmu(tmp_path_factory):
+    """The pythonfmu controller FMU of sfu (the native controller's twin)."""
+    from flexfmu.fmi.build import build_controller_fmu
+
+    return build_controller_fmu(tmp_path_factory.mktemp("py_controller"))

@@ -5,7 +5,11 @@
  *
  *   fmu_c_host <library.so> <guid> cs|me <steps> <vr pitch0> <vr pitch> <number of states>
  *
- * Prints the final pitch; exits 0 when every call returned fmi2OK and the values are finite.
+ * Prints the final pitch (stdout unbuffered: a host that dies at exit, as with the pythonfmu FMUs,
+ * has printed it); exits 0 when every call returned fmi2OK and the values are finite.  The
+ * fmuResourceLocation passed is the file:// URI of the resources/ folder beside binaries/ (the
+ * native FMUs ignore it; pythonfmu loads its slave from there); the model-exchange functions are
+ * looked up only in me mode (a co-simulation-only FMU has none).
  * Built with -DFMU_STATIC (the FMU's sources compiled in), it calls the functions directly:
  * the sanitizer build. */
 #include <math.h>
@@ -54,6 +58,7 @@ DECLARE(fmi2GetDerivatives);
 DECLARE(fmi2CompletedIntegratorStep);
 
 static int failures;
+static char resource_uri[4096] = "file:///nonexistent/resources";
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
                    fmi2String message, ...) {
@@ -91,7 +96,7 @@ static double run_cs(const char *guid, int steps, fmi2ValueReference vr_pitch0, 
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     const double pitch0 = 0.01;
     double pitch = NAN;
-    fmi2Component c = p_fmi2Instantiate("host-cs", fmi2CoSimulation, guid, "file:///nonexistent/resources", &cb,
+    fmi2Component c = p_fmi2Instantiate("host-cs", fmi2CoSimulation, guid, resource_uri, &cb,
                                         fmi2False, fmi2False);
     if (!c) { failures++; return NAN; }
     CHECK(p_fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0));
@@ -158,12 +163,19 @@ int main(int argc, char **argv) {
     void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 2; }
 #endif
+    setvbuf(stdout, NULL, _IONBF, 0);
+    if (strstr(argv[1], "/binaries/"))
+        snprintf(resource_uri, sizeof resource_uri, "file://%.*s/resources",
+                 (int)(strstr(argv[1], "/binaries/") - argv[1]), argv[1]);
     LOAD(fmi2Instantiate); LOAD(fmi2FreeInstance); LOAD(fmi2SetupExperiment); LOAD(fmi2EnterInitializationMode);
     LOAD(fmi2ExitInitializationMode); LOAD(fmi2Terminate); LOAD(fmi2SetReal); LOAD(fmi2GetReal); LOAD(fmi2DoStep);
     LOAD(fmi2GetFMUstate); LOAD(fmi2SetFMUstate); LOAD(fmi2FreeFMUstate); LOAD(fmi2SerializedFMUstateSize);
-    LOAD(fmi2SerializeFMUstate); LOAD(fmi2DeSerializeFMUstate); LOAD(fmi2NewDiscreteStates);
-    LOAD(fmi2EnterContinuousTimeMode); LOAD(fmi2EnterEventMode); LOAD(fmi2SetTime); LOAD(fmi2SetContinuousStates);
-    LOAD(fmi2GetContinuousStates); LOAD(fmi2GetDerivatives); LOAD(fmi2CompletedIntegratorStep);
+    LOAD(fmi2SerializeFMUstate); LOAD(fmi2DeSerializeFMUstate);
+    if (strcmp(argv[3], "me") == 0) {
+        LOAD(fmi2NewDiscreteStates); LOAD(fmi2EnterContinuousTimeMode); LOAD(fmi2EnterEventMode); LOAD(fmi2SetTime);
+        LOAD(fmi2SetContinuousStates); LOAD(fmi2GetContinuousStates); LOAD(fmi2GetDerivatives);
+        LOAD(fmi2CompletedIntegratorStep);
+    }
     if (strcmp(argv[3], "cs") == 0)
         pitch = run_cs(argv[2], atoi(argv[4]), (fmi2ValueReference)atoi(argv[5]), (fmi2ValueReference)atoi(argv[6]));
     else

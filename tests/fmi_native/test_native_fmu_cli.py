@@ -9,8 +9,10 @@ from flexfmu.cli import main
 def test_build_native_writes_a_valid_me_and_cs_fmu(tmp_path, capsys):
     out = tmp_path / "native"
     assert main(["build", "--native", "sfu", "--out", str(out)]) == 0
-    line = capsys.readouterr().out.strip().splitlines()[-1]
-    assert line.startswith(f"wrote {out / 'sfu.fmu'}") and line.endswith("valid)")
+    lines = capsys.readouterr().out.strip().splitlines()
+    for name in ("sfu", "orbit", "controller"):         # the spacecraft, the orbit and its controller, all native
+        line = next(x for x in lines if x.startswith(f"wrote {out / (name + '.fmu')}"))
+        assert line.endswith("valid)") and "_native" in line, line
     md = read_model_description(str(out / "sfu.fmu"))
     assert md.coSimulation is not None and md.modelExchange is not None
     assert md.modelExchange.providesDirectionalDerivative

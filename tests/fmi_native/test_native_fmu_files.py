@@ -126,8 +126,8 @@ def test_the_guid_is_hashed_from_the_content(native_fmus, tmp_path):
 def test_bad_requests_are_refused_with_the_reason(tmp_path):
     from flexfmu.fmi.native_build import build_native_fmu
 
-    with pytest.raises(ValueError, match="fmi_version = 3: native FMUs are FMI 2.0 for now"):
-        build_native_fmu("sfu", tmp_path, fmi_version=3)
+    with pytest.raises(ValueError, match=r"fmi_version = 4: native FMUs are FMI 2.0 or 3.0 \(2 or 3\)"):
+        build_native_fmu("sfu", tmp_path, fmi_version=4)
     with pytest.raises(ConfigError, match="unknown built-in spacecraft 'nosuch'"):
         build_native_fmu("nosuch", tmp_path)
     with pytest.raises(ConfigError, match="B1.deploy.to"):

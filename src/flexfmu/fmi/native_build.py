@@ -1,9 +1,11 @@
-"""Build native spacecraft FMUs: FMI 2.0 Model Exchange and Co-Simulation in one FMU, compiled
-from the C core (``src/flexfmu/native/c``) and its FMI wrapper (``native/c/fmi2``); no Python at
-run time.
+"""Build native spacecraft FMUs: Model Exchange and Co-Simulation in one FMU, FMI 2.0 or 3.0,
+compiled from the C core (``src/flexfmu/native/c``) and its FMI wrapper (``native/c/fmi2``;
+FMI 3.0: the same instance logic ``fmi2/ffm_instance.c`` under ``native/c/fmi3/fmi3_api.c``,
+model description by ``native_md3``); no Python at run time.
 
     from flexfmu.fmi.native_build import build_native_fmu
-    path = build_native_fmu("sfu", "fmus")          # -> fmus/sfu.fmu
+    path = build_native_fmu("sfu", "fmus")                   # -> fmus/sfu.fmu (FMI 2.0)
+    path = build_native_fmu("sfu", "fmus/3", fmi_version=3)  # -> fmus/3/sfu.fmu (FMI 3.0)
 
 The interface is the pythonfmu spacecraft FMU's (``spacecraft_slave.py``): the builder
 instantiates that slave and takes its variable table (names, value references, causality,
@@ -37,7 +39,7 @@ from ``resources/``: the binary cannot disagree with its data, nothing is opened
 the identical FMU elsewhere (``fmpy.build.build_platform_binary``).  The GUID is hashed from
 the sources, the data and the model description.  ``binaries/linux64/<id>.so`` is compiled
 with the system C compiler (``-Wall -Wextra -Werror``, ``-fvisibility=hidden`` and a version
-script: only the ``fmi2*`` functions are exported; libc and libm only).
+script: only the ``fmi2*`` (``fmi3*``) functions are exported; libc and libm only).
 """
 from __future__ import annotations
 
@@ -68,10 +70,17 @@ HERE = Path(__file__).resolve().parent
 PACKAGE_DIR = HERE.parent
 CORE_DIR = PACKAGE_DIR / "native" / "c"
 WRAPPER_DIR = CORE_DIR / "fmi2"
-CORE_SOURCES = ("flexcore.c", "dop853.c", "propagate.c")
-CORE_HEADERS = ("flexcore.h", "dop853.h", "propagate.h")
+WRAPPER3_DIR = CORE_DIR / "fmi3"
+# the environment and actuator loads come from the core's own list (native/build.py), flattened into sources/
+CORE_SOURCES = ("flexcore.c", "dop853.c", "propagate.c") + tuple(Path(f).name for f in core_build.LOAD_SOURCES)
+CORE_HEADERS = ("flexcore.h", "dop853.h", "propagate.h") + tuple(Path(f).name for f in core_build.LOAD_HEADERS)
+_CORE_PATHS = {Path(f).name: f for f in core_build.LOAD_SOURCES + core_build.LOAD_HEADERS}
 WRAPPER_SOURCES = ("ffm_instance.c", "fmi2_api.c")
 WRAPPER_HEADERS = ("ffm.h", "ffm_instance.h", "fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+# FMI 3.0: the same instance logic (fmi2/ffm_instance.c, ffm.h), the FMI 3.0 layer and headers
+INSTANCE_FILES = ("ffm_instance.c", "ffm.h", "ffm_instance.h")
+WRAPPER3_FILES = ("fmi3_api.c", "fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+FMI_VERSIONS = (2, 3)
 DATA_SOURCE = "ffm_data.c"
 GUID_PLACEHOLDER = "@FLEXFMU-NATIVE-GUID@"
 FINGERPRINT_PLACEHOLDER = "0x0123456789abcdefULL /* @FINGERPRINT@ */"
@@ -79,7 +88,7 @@ BUILD_INFO = "flexfmu_build.json"
 NATIVE_KIND = "spacecraft-native"
 # the parts of flexfmu a native FMU's tables are computed from (its rebuild fingerprint)
 FINGERPRINTED = ("config", "data", "dynamics", "fem", "native", "fmi/spacecraft_slave.py", "fmi/slavebase.py",
-                 "fmi/native_build.py", "fmi/build.py", "simulate.py", "orbit.py")
+                 "fmi/native_build.py", "fmi/native_md3.py", "fmi/build.py", "simulate.py", "orbit.py")
 # units the states and derivatives add to the slave's
 EXTRA_UNITS = {"1/s": ({"s": -1}, 1.0, [])}
 DERIVATIVE_UNIT = {None: "1/s", "1": "1/s", "rad": "rad/s", "rad/s": "rad/s2", "m": "m/s", "m/s": "m/s2"}
@@ -121,6 +130,9 @@ def _source_text(spacecraft: Union[str, Path], overrides: Optional[Mapping[str, 
     if sc.name == "spacecraft" and src not in builtin_names() and not re.search(r"^name\s*=", text, re.M):
         text = f'name = "{Path(path).stem}"\n' + text         # the pythonfmu builder's rule
         sc = loads_spacecraft(text, file=str(path))
+    from ..loads.registry import refuse_in_fmu
+
+    refuse_in_fmu(sc, str(path))                         # [[environment]] / [[actuators]]: not in FMUs yet
     return text, str(path), sc
 
 
@@ -642,7 +654,7 @@ def _cached_objects(cc: str, src: Path, shared: list[str]) -> list[Path]:
     compiled once per content, flags and compiler into $XDG_CACHE_HOME/flexfmu/native-fmu/<hash>/
     (written atomically: concurrent builds share them)."""
     h = hashlib.sha256(f"{cc}\0{' '.join(compile_flags())}\0".encode())
-    for name in sorted(p.name for p in src.iterdir() if p.name != DATA_SOURCE):
+    for name in sorted(p.name for p in src.iterdir() if p.name != DATA_SOURCE and p.suffix in (".c", ".h")):
         h.update(name.encode() + b"\0" + (src / name).read_bytes() + b"\0")
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     cache = Path(base) / "flexfmu" / "native-fmu" / h.hexdigest()[:20]
@@ -662,14 +674,14 @@ def _cached_objects(cc: str, src: Path, shared: list[str]) -> list[Path]:
     return objects
 
 
-def _compile(src: Path, out: Path, sources: list[str], work: Path) -> None:
-    """Compile ``sources`` (in ``src``) into the shared library ``out``; only fmi2* exported.
+def _compile(src: Path, out: Path, sources: list[str], work: Path, fmi_version: int = 2) -> None:
+    """Compile ``sources`` (in ``src``) into the shared library ``out``; only fmi2* (fmi3*) exported.
     The shared sources' objects are cached; the FMU's own data (ffm_data.c) is compiled each time."""
     cc = core_build.find_compiler()
     if cc is None:
         raise NativeBuildError("no C compiler found (set CC, or install cc/gcc/clang): a native FMU is compiled")
     exports = work / "exports.map"
-    exports.write_text("{\n  global: fmi2*;\n  local: *;\n};\n", encoding="ascii")
+    exports.write_text(f"{{\n  global: fmi{fmi_version}*;\n  local: *;\n}};\n", encoding="ascii")
     link = [f"-Wl,--version-script={exports}", "-Wl,-z,defs", "-Wl,--as-needed"] if platform.system() == "Linux" else []
     objects = _cached_objects(cc, src, [s for s in sources if s != DATA_SOURCE])
     data_obj = work / "ffm_data.o"
@@ -677,9 +689,13 @@ def _compile(src: Path, out: Path, sources: list[str], work: Path) -> None:
     _run(cc.split() + compile_flags() + [str(o) for o in objects] + [str(data_obj)] + link + ["-o", str(out), "-lm"])
 
 
-def _platform_dir() -> str:
+def _platform_dir(fmi_version: int = 2) -> str:
+    """binaries/ folder of this platform: FMI 2.0 names (linux64) or FMI 3.0 tuples (x86_64-linux)."""
     machine = platform.machine().lower()
     system = platform.system()
+    if fmi_version == 3:
+        arch = {"amd64": "x86_64", "arm64": "aarch64"}.get(machine, machine)
+        return f"{arch}-{system.lower()}"          # x86_64-linux, aarch64-darwin, x86_64-windows
     if system == "Linux" and machine in ("x86_64", "amd64"):
         return "linux64"
     if system == "Darwin":
@@ -706,8 +722,9 @@ def native_source_fingerprint(toml_text: str) -> str:
     return h.hexdigest()
 
 
-def native_fmu_is_current(path: Union[str, Path], toml_text: Optional[str] = None) -> bool:
-    """Whether the native FMU at ``path`` was built by these sources (and from ``toml_text``)."""
+def native_fmu_is_current(path: Union[str, Path], toml_text: Optional[str] = None, fmi_version: int = 2) -> bool:
+    """Whether the native FMU at ``path`` was built by these sources (and from ``toml_text``) for
+    ``fmi_version`` (an FMU built before FMI 3.0 existed counts as FMI 2.0)."""
     try:
         with zipfile.ZipFile(path) as z:
             info = json.loads(z.read(f"resources/{BUILD_INFO}"))
@@ -715,6 +732,8 @@ def native_fmu_is_current(path: Union[str, Path], toml_text: Optional[str] = Non
     except (OSError, KeyError, ValueError, zipfile.BadZipFile):
         return False
     if info.get("kind") != NATIVE_KIND or (toml_text is not None and embedded != toml_text):
+        return False
+    if info.get("fmi_version", 2) != fmi_version:
         return False
     return info.get("fingerprint") == native_source_fingerprint(embedded)
 
@@ -742,16 +761,44 @@ def _guid(stage_sources: Path, md_without_guid: bytes) -> tuple[str, int]:
     return "{" + str(uuid.UUID(bytes=digest[:16])) + "}", int.from_bytes(digest[16:24], "little")
 
 
+def _stage_sources(src: Path, fmi_version: int) -> list[str]:
+    """Copy the core and the wrapper of ``fmi_version`` into ``src``; the C files compiled (the
+    generated ffm_data.c last)."""
+    for f in CORE_SOURCES + CORE_HEADERS:
+        shutil.copy2(CORE_DIR / _CORE_PATHS.get(f, f), src / f)
+    if fmi_version == 2:
+        for f in WRAPPER_SOURCES + WRAPPER_HEADERS:
+            shutil.copy2(WRAPPER_DIR / f, src / f)
+        return list(CORE_SOURCES + WRAPPER_SOURCES) + [DATA_SOURCE]
+    for f in INSTANCE_FILES:
+        shutil.copy2(WRAPPER_DIR / f, src / f)
+    for f in WRAPPER3_FILES:
+        shutil.copy2(WRAPPER3_DIR / f, src / f)
+    c_files = [f for f in INSTANCE_FILES + WRAPPER3_FILES if f.endswith(".c")]
+    return list(CORE_SOURCES) + c_files + [DATA_SOURCE]
+
+
+def _md3_factory(tb: _Tables, md_args: dict):
+    """fmi_version 3: a function token -> modelDescription.xml (FMI 3.0)."""
+    from . import native_md3
+
+    variables = tb.variables + native_md3.extra_variables(len(tb.var_kind))
+    args = {k: v for k, v in md_args.items() if k != "source_files"}
+    return lambda token: native_md3.model_description_3(
+        variables, units_xml=_units_xml, units={**UNITS, **EXTRA_UNITS}, token=token, log_categories=LOG_CATEGORIES,
+        **args)
+
+
 def build_native_fmu(spacecraft: Union[str, Path], out_dir: Union[str, Path] = "fmus", *, fmi_version: int = 2,
                      overrides: Optional[Mapping[str, Any]] = None, name: Optional[str] = None) -> Path:
-    """One native spacecraft FMU (FMI 2.0, Model Exchange + Co-Simulation) from a built-in
-    name or a TOML path -> ``out_dir/<name>.fmu``.  ``overrides`` (override names -> values,
-    as ``flexfmu simulate --set``) are built in, making a variant named ``name`` (default the
-    spacecraft's name).  Raises ConfigError for a bad description, NativeBuildError when the
-    FMU cannot be built."""
-    if fmi_version != 2:
-        raise ValueError(f"fmi_version = {fmi_version!r}: native FMUs are FMI 2.0 for now (FMI 3.0 is a later "
-                         "increment of issue 11)")
+    """One native spacecraft FMU (Model Exchange + Co-Simulation, FMI 2.0 or, with
+    ``fmi_version=3``, FMI 3.0) from a built-in name or a TOML path -> ``out_dir/<name>.fmu``.
+    ``overrides`` (override names -> values, as ``flexfmu simulate --set``) are built in,
+    making a variant named ``name`` (default the spacecraft's name).  Raises ConfigError for a
+    bad description, NativeBuildError when the FMU cannot be built, ValueError for an
+    fmi_version other than 2 or 3."""
+    if fmi_version not in FMI_VERSIONS:
+        raise ValueError(f"fmi_version = {fmi_version!r}: native FMUs are FMI 2.0 or 3.0 (2 or 3)")
     try:
         from importlib.metadata import version
         ff_version = version("flexfmu")
@@ -759,7 +806,7 @@ def build_native_fmu(spacecraft: Union[str, Path], out_dir: Union[str, Path] = "
         ff_version = "unknown"
     text, file, sc = _source_text(spacecraft, overrides, name)
     ident = _ident(sc.name)
-    model_identifier = f"flexfmu_{ident}_native"
+    model_identifier = f"flexfmu_{ident}_native" + ("" if fmi_version == 2 else "3")
     model_name = f"flexfmu_{ident}"
     stop = 2700.0 if any(m.deploy is not None for m in sc.members) else 600.0
     experiment = {"startTime": 0.0, "stopTime": stop, "stepSize": 1.0, "tolerance": 1e-9}
@@ -775,29 +822,63 @@ def build_native_fmu(spacecraft: Union[str, Path], out_dir: Union[str, Path] = "
         stage = work / "fmu"
         src = stage / "sources"
         src.mkdir(parents=True)
-        for f in CORE_SOURCES + CORE_HEADERS:
-            shutil.copy2(CORE_DIR / f, src / f)
-        for f in WRAPPER_SOURCES + WRAPPER_HEADERS:
-            shutil.copy2(WRAPPER_DIR / f, src / f)
+        sources = _stage_sources(src, fmi_version)
         data = _c_data(tb, model_identifier, model_name, stop)
         (src / DATA_SOURCE).write_text(data, encoding="utf-8")
-        sources = list(CORE_SOURCES + WRAPPER_SOURCES) + [DATA_SOURCE]
         md_args = dict(model_identifier=model_identifier, model_name=model_name, description=description,
                        initial_deps=initial_deps, default_experiment=experiment,
                        generation_tool=f"flexfmu {ff_version} (native, C core)", source_files=sources)
-        guid, fingerprint = _guid(src, _model_description(tb, guid=GUID_PLACEHOLDER, **md_args))
+        if fmi_version == 2:
+            make_md = lambda guid: _model_description(tb, guid=guid, **md_args)      # noqa: E731
+        else:
+            from .native_md3 import build_description_3
+
+            make_md = _md3_factory(tb, md_args)
+            (src / "buildDescription.xml").write_bytes(build_description_3(model_identifier, sources))
+        guid, fingerprint = _guid(src, make_md(GUID_PLACEHOLDER))
         (src / DATA_SOURCE).write_text(data.replace(GUID_PLACEHOLDER, guid).replace(
             FINGERPRINT_PLACEHOLDER, f"0x{fingerprint:016x}ULL"), encoding="utf-8")
-        md = _model_description(tb, guid=guid, **md_args)
-        (stage / "modelDescription.xml").write_bytes(md)
+        (stage / "modelDescription.xml").write_bytes(make_md(guid))
         res = stage / "resources"
         res.mkdir()
         (res / "spacecraft.toml").write_text(text, encoding="utf-8")
-        (res / BUILD_INFO).write_text(json.dumps({"kind": NATIVE_KIND, "fingerprint": native_source_fingerprint(text),
-                                                  "guid": guid}, indent=1, sort_keys=True), encoding="utf-8")
-        bindir = stage / "binaries" / _platform_dir()
+        (res / BUILD_INFO).write_text(json.dumps({"kind": NATIVE_KIND, "fmi_version": fmi_version,
+                                                  "fingerprint": native_source_fingerprint(text), "guid": guid},
+                                                 indent=1, sort_keys=True), encoding="utf-8")
+        plat = _platform_dir(fmi_version)
+        bindir = stage / "binaries" / plat
         bindir.mkdir(parents=True)
-        suffix = {"darwin64": ".dylib", "win64": ".dll"}.get(_platform_dir(), ".so")
-        _compile(src, bindir / f"{model_identifier}{suffix}", sources, work)
+        suffix = {"Darwin": ".dylib", "Windows": ".dll"}.get(platform.system(), ".so")
+        _compile(src, bindir / f"{model_identifier}{suffix}", sources, work, fmi_version)
         _write_atomically(dest, lambda f: _zip_fmu(stage, f))
     return dest
+
+
+def fmi3_validation_problems(path: Union[str, Path]) -> list[str]:
+    """Every problem of the FMI 3.0 FMU at ``path``: an unreadable archive, no binary for this
+    platform (binaries/<FMI 3.0 platform tuple>/<modelIdentifier>), then fmpy's validation
+    (schema, variables, model structure).  Never raises."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = set(z.namelist())
+            bad = z.testzip()
+    except (OSError, zipfile.BadZipFile) as e:
+        return [f"{path}: not a readable FMU archive ({e})"]
+    problems = [f"{path}: member {bad} is corrupted (CRC-32)"] if bad else []
+    try:
+        from fmpy import read_model_description
+        from fmpy.validation import validate_fmu
+
+        problems += validate_fmu(str(path))
+        md = read_model_description(str(path), validate=False)
+    except Exception as e:  # noqa: BLE001 - fmpy's own failure is one more problem, not a traceback
+        return problems + [f"fmpy's validation failed: {type(e).__name__}: {e}"]
+    if md.fmiVersion != "3.0":
+        problems.append(f"{path}: fmiVersion = {md.fmiVersion!r}, not 3.0")
+    plat = _platform_dir(3)
+    suffix = {"Darwin": ".dylib", "Windows": ".dll"}.get(platform.system(), ".so")
+    for kind in (md.modelExchange, md.coSimulation):
+        lib = f"binaries/{plat}/{kind.modelIdentifier}{suffix}" if kind is not None else None
+        if lib is not None and lib not in names:
+            problems.append(f"{path}: has no binary for this platform: {lib} is missing")
+    return sorted(set(problems), key=problems.index)

@@ -410,6 +410,7 @@ static void load_inputs(ffm_inst *s, const double *u, fc_inputs *fi, double *the
     fi->Q = s->Q;
     fi->wheel = s->wheel;
     fi->lengths = NULL;
+    fi->env = NULL;             /* environment and actuator loads: not in native FMUs yet */
 }
 
 /* model exchange: the lengths of the deployment mode in force (NULL: the profiles at t).
@@ -568,8 +569,9 @@ int ffm_initialize(ffm_inst *s) {
     s->preview_ok = 0;
     ffm_invalidate(s);
     if (s->tol_defined && s->tol != par_of(s, FFM_PAR_RTOL, 0, s->tol))   /* not silently: the host asked */
-        ffm_logf(s, FFM_WARNING, "logStatusWarning", "the tolerance %.17g of fmi2SetupExperiment is not used: the "
-                 "parameter rtol = %.17g sets the integration tolerance", s->tol, par_of(s, FFM_PAR_RTOL, 0, 0.0));
+        ffm_logf(s, FFM_WARNING, "logStatusWarning", "the tolerance %.17g the host set (fmi2SetupExperiment or "
+                 "fmi3EnterInitializationMode) is not used: the parameter rtol = %.17g sets the integration tolerance",
+                 s->tol, par_of(s, FFM_PAR_RTOL, 0, 0.0));
     return FFM_OK;
 }
 

@@ -1,5 +1,5 @@
 /* ffm_instance: one instance of a native flexfmu spacecraft FMU, independent of the FMI
- * version (fmi2_api.c maps the FMI 2.0 calls onto it; an FMI 3.0 layer can do the same).
+ * version (fmi2_api.c maps the FMI 2.0 calls onto it, ../fmi3/fmi3_api.c the FMI 3.0 ones).
  *
  * The instance owns every piece of mutable state (no globals): the values of the inputs and
  * parameters, its copy of the data block with the parameters applied, the compiled model

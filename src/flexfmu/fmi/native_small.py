@@ -1,0 +1,280 @@
+"""Build the native orbit and controller FMUs: FMI 2.0 co-simulation, compiled C (no Python at
+run time), with the variables, units, descriptions and ``<ModelStructure>`` of their pythonfmu
+twins (``orbit_slave.py``, ``controller_slave.py``).
+
+    from flexfmu.fmi.native_small import build_native_orbit_fmu, build_native_controller_fmu
+    build_native_orbit_fmu("fmus/native")                  # -> fmus/native/orbit.fmu
+    build_native_controller_fmu("fmus/native", "sfu")      # -> fmus/native/controller.fmu
+
+The builder instantiates the pythonfmu slave and takes its variable table, initial and output
+dependencies, description and log categories; the model description is written by the
+pythonfmu builder's own ``build.model_description_xml`` (so the two kinds cannot drift apart),
+with ``needsExecutionTool = false`` and the ``<SourceFiles>`` of ``sources/``.  The C code is
+the generic FMI 2.0 layer ``native/c/simple_fmu/sfm_fmi2.c`` and the model
+(``native/c/orbit_fmu/orbit_model.c``: the Kepler solve of flexfmu.orbit; or
+``native/c/controller_fmu/controller_model.c``: PD / LQR); the generated ``sources/sfm_data.c``
+holds the variable table and, for the controller, the LQR gain computed here from the linear
+model (the slave's own Riccati design, ``ControllerSlave._lqr``), K (3 x nx), x_op, u_op.  The
+LQR weights are fixed at build time: ``weights={"q_angle": ...}`` builds another gain; the
+FMU refuses other weight values at initialization with that advice.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import tempfile
+import uuid
+from pathlib import Path
+from typing import Mapping, Optional, Union
+from xml.dom.minidom import parseString
+from xml.etree.ElementTree import SubElement, fromstring, tostring
+
+from ..native import build as core_build
+from .build import _build_lock, _ident, _write_atomically, model_description_xml
+from .native_build import (CORE_DIR, NativeBuildError, _c_array, _c_double, _c_string, _platform_dir, _run,
+                           _zip_fmu, compile_flags)
+
+SIMPLE_DIR = CORE_DIR / "simple_fmu"
+FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+LAYER_FILES = ("sfm_fmi2.c", "sfm.h")
+MODEL_FILES = {"orbit": ("orbit_fmu", "orbit_model.c"), "controller": ("controller_fmu", "controller_model.c")}
+DATA_SOURCE = "sfm_data.c"
+BUILD_INFO = "flexfmu_build.json"
+GUID_PLACEHOLDER = "@FLEXFMU-NATIVE-GUID@"
+FINGERPRINT_PLACEHOLDER = "0x0123456789abcdefULL /* @FINGERPRINT@ */"
+WEIGHTS = ("q_angle", "q_rate", "q_modal", "q_modal_rate", "r_torque")
+N_AUX = {"orbit": 8, "controller": 1}
+EXPERIMENT = {"orbit": {"startTime": 0.0, "stopTime": 5400.0, "stepSize": 10.0},
+              "controller": {"startTime": 0.0, "stopTime": 600.0, "stepSize": 1.0}}
+
+
+def _resources(work: Path, toml_text: Optional[str]) -> Path:
+    res = work / "slave" / "resources"          # its parent holds no modelDescription.xml
+    res.mkdir(parents=True)
+    if toml_text is not None:
+        (res / "spacecraft.toml").write_text(toml_text, encoding="utf-8")
+    return res
+
+
+def _orbit_slave(work: Path):
+    from .orbit_slave import OrbitSlave
+
+    slave = OrbitSlave(instance_name="flexfmu-native-build", resources=str(_resources(work, None)))
+    slave.setup_experiment(0.0)
+    slave.exit_initialization_mode()
+    return slave
+
+
+def _controller_slave(work: Path, toml_text: str, weights: Mapping[str, float]):
+    """The pythonfmu controller slave with ``weights`` set, and the messages it logged."""
+    from .controller_slave import ControllerSlave
+
+    slave = ControllerSlave(instance_name="flexfmu-native-build", resources=str(_resources(work, toml_text)))
+    notes: list[str] = []
+    slave.log = lambda msg, *args, **kwargs: notes.append(str(msg))       # the slave's warnings, kept
+    for name, value in weights.items():
+        if name not in WEIGHTS:
+            raise NativeBuildError(f"weights: {name!r} is not an LQR weight of the controller ({', '.join(WEIGHTS)})")
+        value = float(value)
+        if not (value >= 0.0) or (name == "r_torque" and not value > 0.0):
+            raise NativeBuildError(f"weights: {name} = {value!r} must be {'> 0' if name == 'r_torque' else '>= 0'}")
+        slave._p[name] = value
+        for v in slave._variables:              # the model description's start value: the built weight
+            if v["name"] == name:
+                v["start"] = value
+    slave.setup_experiment(0.0)
+    slave.exit_initialization_mode()
+    return slave, notes
+
+
+def _var_rows(variables: list[dict]) -> list[tuple]:
+    kinds = {"parameter": "SFM_PARAMETER", "input": "SFM_INPUT", "output": "SFM_OUTPUT"}
+    rows = []
+    for i, v in enumerate(sorted(variables, key=lambda v: v["valueReference"])):
+        if v["valueReference"] != i:
+            raise NativeBuildError("the slave's value references are not 0 .. N-1")
+        if v["type"] not in ("Real", "Integer") or v["causality"] not in kinds:
+            raise NativeBuildError(f"variable {v['name']!r} ({v['type']} {v['causality']}) has no native equivalent")
+        start = "NAN" if v.get("start") is None else _c_double(float(v["start"]))
+        rows.append((v["name"], "SFM_REAL" if v["type"] == "Real" else "SFM_INTEGER", kinds[v["causality"]],
+                     int(v["variability"] == "tunable"), start))
+    return rows
+
+
+def _c_data(kind: str, model_identifier: str, variables: list[dict], idata: list[int], data: list[float],
+            note: str) -> str:
+    parts = [f"/* Generated by flexfmu.fmi.native_small for {model_identifier}: the model of this FMU (sfm.h).\n"
+             " * Do not edit: rebuild the FMU.  Doubles are hex-float literals (exact). */\n",
+             '#include <math.h>\n#include <stdint.h>\n\n#include "sfm.h"\n\n']
+    rows = _var_rows(variables)
+    parts.append(_c_array("sfm_var", "VARS", rows,
+                          lambda r: f"{{{_c_string(r[0])}, {r[1]}, {r[2]}, {r[3]}, {r[4]}}}", 1))
+    parts.append(_c_array("int32_t", "IDATA", idata, str, 12))
+    parts.append(_c_array("double", "DATA", data, _c_double, 4))
+    fields = [("version", "SFM_DESC_VERSION"), ("guid", _c_string(GUID_PLACEHOLDER)),
+              ("model_identifier", _c_string(model_identifier)), ("fingerprint", FINGERPRINT_PLACEHOLDER),
+              ("n_vars", str(len(rows))), ("vars", "VARS"), ("n_aux", str(N_AUX[kind])),
+              ("idata", "IDATA"), ("n_idata", str(len(idata))), ("data", "DATA"), ("n_data", str(len(data))),
+              ("note", _c_string(note))]
+    parts.append("\nconst sfm_desc sfm_model = {\n" + ",\n".join(f"    .{k} = {v}" for k, v in fields) + "\n};\n")
+    return "".join(parts)
+
+
+def _native_md(md: bytes, sources: list[str]) -> bytes:
+    """The pythonfmu builder's model description, as a native FMU: no execution tool, the sources."""
+    root = fromstring(md)
+    cs = root.find("CoSimulation")
+    cs.set("needsExecutionTool", "false")
+    sf = SubElement(cs, "SourceFiles")
+    for name in sources:
+        SubElement(sf, "File", name=name)
+    return parseString(tostring(root, "UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def _fingerprint(kind: str, toml_text: Optional[str], weights: Mapping[str, float]) -> str:
+    """sha256 of what the FMU is built from: the C files, this builder, the slave and the TOML."""
+    h = hashlib.sha256(f"native-{kind}\0{' '.join(compile_flags())}\0".encode())
+    h.update((toml_text or "").encode() + b"\0" + json.dumps(dict(weights), sort_keys=True).encode())
+    here = Path(__file__).resolve().parent
+    files = [SIMPLE_DIR / f for f in LAYER_FILES] + [CORE_DIR / MODEL_FILES[kind][0] / MODEL_FILES[kind][1]]
+    files += [here / "native_small.py", here / "build.py", here / f"{kind}_slave.py", here / "slavebase.py"]
+    if kind == "orbit":
+        files.append(here.parent / "orbit.py")
+    else:
+        files += sorted(p for d in ("dynamics", "config", "data") for p in (here.parent / d).rglob("*")
+                        if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc")
+    for f in files:
+        h.update(f.name.encode() + b"\0" + hashlib.sha256(f.read_bytes()).digest())
+    return h.hexdigest()
+
+
+def _build(kind: str, dest: Path, model_identifier: str, model_name: str, slave, idata, data, note: str,
+           toml_text: Optional[str], weights: Mapping[str, float], work: Path) -> Path:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        ff_version = version("flexfmu")
+    except PackageNotFoundError:  # pragma: no cover - an uninstalled tree
+        ff_version = "unknown"
+    variables = slave.variable_table()
+    initial_deps = slave.initial_dependencies()
+    output_deps = slave.output_dependencies() if hasattr(slave, "output_dependencies") else None
+    description = slave.description or type(slave).description or model_name
+    log_categories = list(slave.log_categories.items())
+    stage = work / "fmu"
+    src = stage / "sources"
+    src.mkdir(parents=True)
+    for f in LAYER_FILES:
+        shutil.copy2(SIMPLE_DIR / f, src / f)
+    for f in FMI2_HEADERS:
+        shutil.copy2(CORE_DIR / "fmi2" / f, src / f)
+    folder, model_c = MODEL_FILES[kind]
+    shutil.copy2(CORE_DIR / folder / model_c, src / model_c)
+    sources = ["sfm_fmi2.c", model_c, DATA_SOURCE]
+    data_text = _c_data(kind, model_identifier, variables, idata, data, note)
+    (src / DATA_SOURCE).write_text(data_text, encoding="utf-8")
+
+    def md_of(guid: str) -> bytes:
+        md = model_description_xml(model_name=model_name, model_identifier=model_identifier, guid=guid,
+                                   description=description, variables=variables, initial_deps=initial_deps,
+                                   output_deps=output_deps, log_categories=log_categories,
+                                   default_experiment=EXPERIMENT[kind],
+                                   generation_tool=f"flexfmu {ff_version} (native, C)")
+        return _native_md(md, sources)
+
+    h = hashlib.sha256()
+    for p in sorted(src.iterdir()):
+        h.update(p.name.encode() + b"\0" + hashlib.sha256(p.read_bytes()).digest())
+    h.update(md_of(GUID_PLACEHOLDER))
+    digest = h.digest()
+    guid = "{" + str(uuid.UUID(bytes=digest[:16])) + "}"
+    fingerprint = int.from_bytes(digest[16:24], "little")
+    (src / DATA_SOURCE).write_text(data_text.replace(GUID_PLACEHOLDER, guid).replace(
+        FINGERPRINT_PLACEHOLDER, f"0x{fingerprint:016x}ULL"), encoding="utf-8")
+    (stage / "modelDescription.xml").write_bytes(md_of(guid))
+    res = stage / "resources"
+    res.mkdir()
+    if toml_text is not None:
+        (res / "spacecraft.toml").write_text(toml_text, encoding="utf-8")
+    (res / BUILD_INFO).write_text(json.dumps({"kind": f"{kind}-native", "guid": guid, "weights": dict(weights),
+                                              "fingerprint": _fingerprint(kind, toml_text, weights)},
+                                             indent=1, sort_keys=True), encoding="utf-8")
+    bindir = stage / "binaries" / _platform_dir(2)
+    bindir.mkdir(parents=True)
+    cc = core_build.find_compiler()
+    if cc is None:
+        raise NativeBuildError("no C compiler found (set CC, or install cc/gcc/clang): a native FMU is compiled")
+    exports = work / "exports.map"
+    exports.write_text("{\n  global: fmi2*;\n  local: *;\n};\n", encoding="ascii")
+    import platform
+
+    link = [f"-Wl,--version-script={exports}", "-Wl,-z,defs", "-Wl,--as-needed"] if platform.system() == "Linux" else []
+    suffix = {"Darwin": ".dylib", "Windows": ".dll"}.get(platform.system(), ".so")
+    _run(cc.split() + compile_flags() + ["-I", str(src)] + [str(src / s) for s in sources] + link
+         + ["-o", str(bindir / f"{model_identifier}{suffix}"), "-lm"])
+    _write_atomically(dest, lambda f: _zip_fmu(stage, f))
+    return dest
+
+
+def build_native_orbit_fmu(out_dir: Union[str, Path] = "fmus/native") -> Path:
+    """The native Keplerian orbit FMU -> ``out_dir/orbit.fmu`` (FMI 2.0 co-simulation)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    dest = out / "orbit.fmu"
+    with _build_lock(out, "orbit"), tempfile.TemporaryDirectory(prefix="flexfmu_native_orbit_") as td:
+        work = Path(td)
+        slave = _orbit_slave(work)
+        return _build("orbit", dest, "flexfmu_orbit_native", "flexfmu_orbit", slave, [0], [0.0], "", None, {}, work)
+
+
+def lqr_tables(slave) -> tuple[list[int], list[float], str]:
+    """(idata, data, note) of the controller model (controller_model.c): nx, n, fallback and the
+    value references of the state inputs; K (3 x nx), x_op, u_op and the weights; the slave's
+    warning when the gain was designed on the rigid libration only."""
+    import numpy as np
+
+    notes: list[str] = []
+    log = slave.log
+    slave.log = lambda msg, *args, **kwargs: notes.append(str(msg))
+    try:
+        K, x_op, u_op = slave._lqr()
+    finally:
+        slave.log = log
+    K, x_op, u_op = np.asarray(K, float), np.asarray(x_op, float), np.asarray(u_op, float)
+    names = list(slave._xnames)
+    nx = len(names)
+    if K.shape != (3, nx) or x_op.shape != (nx,) or u_op.shape != (3,):
+        raise NativeBuildError(f"LQR tables of shapes {K.shape}, {x_op.shape}, {u_op.shape} for {nx} state inputs")
+    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(x_op)) and np.all(np.isfinite(u_op))):
+        raise NativeBuildError("the LQR gain is not finite: the controller cannot be built")
+    vr = {v["name"]: v["valueReference"] for v in slave.variable_table()}
+    idata = [nx, int(slave._model.layout.n), int(bool(notes))] + [vr[n] for n in names]
+    data = list(K.ravel()) + list(x_op) + list(u_op) + [float(slave._p[w]) for w in WEIGHTS]
+    return idata, data, (notes[-1] if notes else "")
+
+
+def build_native_controller_fmu(out_dir: Union[str, Path] = "fmus/native", spacecraft: Union[str, Path] = "sfu",
+                                weights: Optional[Mapping[str, float]] = None) -> Path:
+    """The native attitude controller FMU of a spacecraft -> ``out_dir/controller.fmu`` (built-in
+    ``sfu``) or ``out_dir/<name>_controller.fmu``; ``weights`` (q_angle, q_rate, q_modal,
+    q_modal_rate, r_torque) replace the slave's defaults in the LQR design and become the
+    parameters' start values.  ConfigError for an unknown spacecraft, NativeBuildError otherwise."""
+    from ..config import builtin_names, builtin_path, load_spacecraft
+
+    src = str(spacecraft)
+    sc = load_spacecraft(src)
+    path = builtin_path(src) if src in builtin_names() else Path(src)
+    text = Path(path).read_text(encoding="utf-8")
+    ident = _ident(sc.name)
+    fmu_name = "controller" if src == "sfu" else f"{ident}_controller"
+    weights = dict(weights or {})
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    dest = out / f"{fmu_name}.fmu"
+    with _build_lock(out, fmu_name), tempfile.TemporaryDirectory(prefix="flexfmu_native_ctrl_") as td:
+        work = Path(td)
+        slave, _ = _controller_slave(work, text, weights)
+        idata, data, note = lqr_tables(slave)
+        return _build("controller", dest, f"flexfmu_{ident}_controller_native", f"flexfmu_{ident}_controller", slave,
+                      idata, data, note, text, weights, work)
