@@ -41,7 +41,8 @@ def main() -> None:
              "Every experiment of the study (`../shared/reference/study.md`, sections 5 and 6) as a scenario in",
              "`scenarios/`, run with `flexfmu run` (spacecraft FMU + orbit FMU through the Gauss-Seidel master).",
              "Regenerate this page with `python tools/experiments_report.py`. Numbers are peaks of |value| over",
-             "the run; angles in degrees, tip deflections in millimetres.", ""]
+             "the run; angles in degrees, tip deflections in millimetres.",
+             "The study's own numbers beside these, with verdicts and explanations: [reproduction.md](reproduction.md).", ""]
     sfu_rows, pmc_rows = [], []
     for scen in sorted((ROOT / "scenarios").glob("*.toml")):
         name = scen.stem
