@@ -86,7 +86,7 @@ def main() -> None:
     def simulate_wall(*extra: str) -> float:
         with tempfile.TemporaryDirectory() as d:          # a new folder per run: simulate keeps old results
             return wall([sys.executable, "-m", "flexfmu.cli", "simulate", "sfu", "--stop-time", "2700",
-                         "--out", d, *extra])
+                         "--no-plots", "--out", d, *extra])
 
     simulate_wall()                                       # warm-up: the bytecode cache, the core's compile
     runs = [simulate_wall() for _ in range(5)]

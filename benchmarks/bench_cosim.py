@@ -103,7 +103,7 @@ def main() -> None:
             sets = [f"--set={k}={v}" for k, v in r["overrides"].items()]
             pc = min(_process(["run", r["path"], "--no-plots", "--out", str(work / "p")]) for _ in range(a.repeat))
             ps = min(_process(["simulate", r["craft"], *sets, "--stop-time", repr(r["stop"]),
-                               "--interval", repr(r["interval"]), "--out", str(work / "s")])
+                               "--interval", repr(r["interval"]), "--no-plots", "--out", str(work / "s")])
                      for _ in range(a.repeat))
             print(f"{key}: {r['steps']} communication steps; simulate {r['rhs_simulate']} right-hand sides")
             print(f"  loop wall     co-sim {lc:6.2f} s   simulate {ls:6.2f} s   ratio {lc / ls:4.2f}  (budget 1.5)")

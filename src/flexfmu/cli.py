@@ -1,10 +1,11 @@
 """The ``flexfmu`` command line.
 
-    flexfmu simulate SPACECRAFT [--set NAME=VALUE ...] --stop-time SECONDS [--out DIR] [--overwrite]
+    flexfmu simulate SPACECRAFT [--set NAME=VALUE ...] --stop-time SECONDS [--out DIR] [--overwrite] [--no-plots]
     flexfmu describe SPACECRAFT [--set NAME=VALUE ...]
     flexfmu linearize SPACECRAFT [--set ...] [--out DIR]
     flexfmu run SCENARIO [--set INSTANCE.PARAM=VALUE ...] [--out DIR] [--fmus DIR] [--stop-time SECONDS]
     flexfmu batch FILE --out DIR [--workers N] [--dask ADDRESS|local] [--force]   (docs/batches.md)
+    flexfmu plot RESULTS.csv [--vars NAME ...] [--out DIR]                       (docs/plots.md)
 
 SPACECRAFT is a built-in name (``flexfmu describe --list``) or a TOML path.
 Exit codes: 0 success (warnings are printed and kept in the summary), 1 the run
@@ -15,11 +16,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import re
 import sys
-import time
 from pathlib import Path
 
 # the rest is imported where used: a Ctrl-C during those imports is then handled by main
@@ -41,56 +40,7 @@ def _overrides(pairs: list[str]) -> list[tuple[str, str]]:
     return out
 
 
-class Progress:
-    """Progress of a run, called with the fraction done (0..1).
-
-    On a terminal: a bar, redrawn at most every 0.1 s.  Otherwise (a log, a pipe):
-    one line per 10 % mark but at most one a second, and one at least every 5 s,
-    with the simulated time when ``stop_time`` [s] is known and the wall time."""
-
-    def __init__(self, stop_time: float | None = None, stream=None, *, every_fraction: float = 0.1,
-                 every_seconds: float = 5.0, min_gap: float = 1.0, clock=time.monotonic):
-        self.stream = stream if stream is not None else sys.stderr
-        self.stop_time = stop_time
-        self.every_fraction, self.every_seconds, self.min_gap = every_fraction, every_seconds, min_gap
-        self.clock = clock
-        self.start = self.last = clock()
-        self.next_mark = every_fraction
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.open_bar = False
-
-    def __call__(self, frac: float) -> None:
-        now = self.clock()
-        if self.tty:
-            if now - self.last >= 0.1 or frac >= 1:
-                self.last = now
-                bar = int(40 * frac)
-                self.stream.write(f"\r[{'#' * bar}{'.' * (40 - bar)}] {100 * frac:5.1f} %")
-                self.open_bar = frac < 1
-                if frac >= 1:
-                    self.stream.write("\n")
-                self.stream.flush()
-            return
-        gap = now - self.last
-        if (frac >= self.next_mark - 1e-12 and gap >= self.min_gap) or gap >= self.every_seconds:
-            self.last = now
-            self.next_mark = (math.floor(frac / self.every_fraction + 1e-9) + 1) * self.every_fraction
-            where = f" (t = {frac * self.stop_time:.6g} s of {self.stop_time:g} s)" if self.stop_time else ""
-            spent = now - self.start
-            eta = f", ~{spent * (1 - frac) / frac:.0f} s to go" if 0 < frac < 1 else ""
-            self.stream.write(f"flexfmu: {100 * frac:3.0f} %{where}, {spent:.1f} s elapsed{eta}\n")
-            self.stream.flush()
-
-    def message(self, text: str) -> None:
-        """A line on the stream, after ending a bar drawn on it."""
-        self.finish()
-        self.stream.write(text + "\n")
-        self.stream.flush()
-
-    def finish(self) -> None:
-        if self.open_bar:
-            self.stream.write("\n")
-            self.open_bar = False
+from .progress import Progress  # noqa: E402 - one progress for simulate, run and batch (tqdm bar on a terminal)
 
 
 def _method(name: str) -> str:
@@ -125,8 +75,10 @@ def cmd_simulate(args) -> int:
     from .dynamics.structure import build
     from .outdir import prepare_output
     from .simulate import CsvWriter, SigintFlag, check_solver, check_times, simulate, use_core
+    from .exchange.results import check_format, file_name, table_of_simulation, write as write_results
 
     # every argument checked before any work
+    fmt = check_format(args.format) if args.format else None
     stop, dt = check_times(args.stop_time, args.interval, stop_name="--stop-time", interval_name="--interval")
     method = _method(args.method)
     check_solver(method, args.rtol, args.atol, method_name="--method", rtol_name="--rtol", atol_name="--atol",
@@ -143,8 +95,8 @@ def cmd_simulate(args) -> int:
         summary = {
             "spacecraft": sc.name, "verdict": "running", "status": None, "message": "started", "warnings": [],
             "stop_time": stop, "output_interval": dt, "method": method, "engine": engine, "rtol": args.rtol,
-            "atol": args.atol, "loads": [ld.target for ld in loads],
-            "files": ["results.csv", "simulate.json"],
+            "atol": args.atol, "loads": [ld.target for ld in loads], "orbit_period_s": orbit.period,
+            "files": ["results.csv", "simulate.json"] + ([file_name(fmt)] if fmt else []),
         }
         _write_json(json_path, summary)
         res = None
@@ -154,6 +106,9 @@ def cmd_simulate(args) -> int:
                                method=method, engine=engine, progress=progress, sink=writer.write, loads=loads,
                                should_stop=stop_flag,
                                warn=lambda text: progress.message(f"flexfmu: warning: {text}"))
+            if fmt:                              # --format: from the recorded arrays, beside results.csv
+                write_results(table_of_simulation(res, output_specs(model), {"source": sc.name, "kind": "simulate",
+                              "verdict": res.verdict}), out.path, fmt, declare=out.record)
         except BaseException as e:              # an error out of the run: the summary says so
             progress.finish()
             if isinstance(e, KeyboardInterrupt):            # a second Ctrl-C
@@ -169,13 +124,47 @@ def cmd_simulate(args) -> int:
             last_sample_time=float(res.t[-1]) if res.t.size else None, wall_time_s=round(res.wall_time, 3),
             rhs_evaluations=res.n_rhs, units=dict(zip(res.names, res.units)))
         _write_json(json_path, summary)
+        plotted = [] if args.no_plots or not res.t.size else _simulate_plots(args, out, res, sc, model, orbit,
+                                                                              summary)
+        if plotted:
+            summary["files"] += plotted
+            _write_json(json_path, summary)
     if res.status == -2:
         print(f"flexfmu: {res.message}", file=sys.stderr)
+    if summary.get("plot_error"):
+        print(f"flexfmu: warning: {summary['plot_error']}", file=sys.stderr)
     last = f" to t = {res.t[-1]:.6g} s" if res.t.size else ""
-    note = " (see simulate.json)" if res.warnings else ""
-    print(f"wrote {csv_path} ({res.t.size} samples{last}, {len(res.names)} outputs) and {json_path}: "
-          f"{res.message}{note}; {res.wall_time:.2f} s wall, {res.n_rhs} right-hand sides")
+    note = " (see simulate.json)" if res.warnings or summary.get("plot_error") else ""
+    also = "".join(f", {n}" for n in summary["files"] if n not in ("results.csv", "simulate.json"))
+    print(f"wrote {csv_path} ({res.t.size} samples{last}, {len(res.names)} outputs), {json_path.name}{also} "
+          f"in {out.path}: {res.message}{note}; {res.wall_time:.2f} s wall, {res.n_rhs} right-hand sides")
     return EXIT_CODES.get(res.status, 1)
+
+
+def _simulate_plots(args, out, res, sc, model, orbit, summary: dict) -> list[str]:
+    """libration.png, tips.png, modes.png and report.html of a finished ``simulate`` into the
+    folder ``out``; their names.  A plot that fails costs nothing else: its error goes into
+    the summary (``plot_error``), as for ``flexfmu run``."""
+    from .plots import RunInfo, event_time, sources, write_all
+
+    try:
+        linear, notes = sources.linear_marks(model, orbit, float(res.t[-1]))
+        if notes:
+            summary["plot_notes"] = notes
+        info = RunInfo(sc.name, res.verdict, res.message, event_time(res.verdict, res.t_reached), orbit.period)
+        paths = write_all(res.t, res.names, res.y, out.path, info, summary, declare=out.record,
+                          groups=sources.groups_of(sc), linear=linear, known=model.layout.names,
+                          source=sources.description_text(args.spacecraft, _overrides(args.set)))
+    except KeyboardInterrupt:
+        summary["plot_error"] = "interrupted while plotting (results complete)"
+        return []
+    except ImportError as e:               # matplotlib is an extra: the results stand without it
+        summary["plot_error"] = f"no plots: {e} (pip install 'flexfmu[plot]', or give --no-plots)"
+        return []
+    except Exception as e:                 # noqa: BLE001 - plots never cost the results
+        summary["plot_error"] = f"{type(e).__name__}: {e}"
+        return []
+    return [p.name for p in paths]
 
 
 def cmd_describe(args) -> int:
@@ -190,13 +179,52 @@ def cmd_describe(args) -> int:
     sc = load_spacecraft(args.spacecraft, overrides=_overrides(args.set))
     model = build(sc)
     print(f"{sc.name}: {sc.description}")
+    total, per_member = _quadrature_points(sc, model)
     print(f"  mass {model.mass:.6g} kg, {len(sc.members)} members, {model.layout.n} generalized coordinates "
-          f"(N_q = 3 + {model.layout.n}), {model.static.m.size} quadrature points")
+          f"(N_q = 3 + {model.layout.n}), {total}")
+    if per_member:
+        print(f"  quadrature points per member: {per_member}")
     print("  coordinates: " + ", ".join(model.layout.names))
     print("  outputs:")
     for o in output_specs(model):
         print(f"    {o.name:24s} [{o.unit}] {o.description}")
     return 0
+
+
+def _quadrature_points(sc, model) -> tuple[str, str]:
+    """(the total, the count per member) of the quadrature points of ``model``, as text.
+    A deploying member's points sit at fixed fractions of its length (their masses scale
+    with it), so its count holds over the whole deployment; a fixed member's count is
+    the difference its own model makes to the central body's."""
+    import dataclasses
+
+    from .dynamics.structure import build
+
+    n_static = int(model.static.m.size)
+    dep = model.deploy_points
+    n_dep = {d.name: int((dep.member == i).sum()) for i, d in enumerate(model.deploying)} if dep is not None else {}
+    total = n_static + sum(n_dep.values())
+    if n_dep:
+        head = (f"{total} quadrature points ({n_static} fixed, {sum(n_dep.values())} on deploying members at fixed "
+                f"fractions of their length: {total} at every instant of the deployment)")
+    else:
+        head = f"{total} quadrature points"
+    try:                                   # a model of the central body alone, then with each member
+        bare = dataclasses.replace(sc, members=(), points=(), loads=())
+        base = int(build(bare).static.m.size)
+        parts = [f"central body{' and beam' if getattr(sc.central, 'beam', None) is not None else ''} {base}"]
+        for m in sc.members:
+            if m.name in n_dep:
+                d = m.deploy
+                parts.append(f"{m.name} {n_dep[m.name]} (deploying {d.from_length:g} -> {d.to_length:g} m)")
+            elif m.parent == "Bc":
+                alone = dataclasses.replace(sc, members=(m,), points=(), loads=())
+                parts.append(f"{m.name} {int(build(alone).static.m.size) - base}")
+            else:                          # on another member: counted with its chain
+                parts.append(f"{m.name} (on {m.parent})")
+    except (ValueError, KeyError) as e:    # a description that needs all its members: the total stands
+        return head, f"not counted ({e.__class__.__name__}: {str(e).splitlines()[0]})"
+    return head, ", ".join(parts) if sc.members else ""
 
 
 def cmd_linearize(args) -> int:
@@ -213,30 +241,98 @@ def cmd_linearize(args) -> int:
     except OSError as e:
         raise OutputError(out, f"cannot create it: {e.strerror or e}") from None
     model = build(sc)
-    lin = linearize(model, sc.orbit.to_orbit())
-    lin.save(out / "linear.npz")
-    print(f"wrote {out / 'linear.npz'}: A {lin.A.shape}, B {lin.B.shape}, C {lin.C.shape}")
+    orbit = sc.orbit.to_orbit()
+    lin = linearize(model, orbit)          # EquilibriumError (no equilibrium found): never a silent fallback
+    from .exchange.linear_export import model_dict, write as write_linear
+
+    _, thd, _, _, n2 = orbit.state_scalar(0.0)
+    path = write_linear(model_dict(lin, model, {"spacecraft": sc.name, "t": 0.0, "theta_dot": float(thd),
+                                                "mu_over_R3": float(n2),
+                                                "operating_point": "gravity-gradient equilibrium (Newton)"}),
+                        out, args.format)
+    print("oscillation frequencies of the linear model about the gravity-gradient equilibrium:")
     for f in lin.frequencies_hz():
         print(f"  {f:.6g} Hz")
+    print(f"wrote {path}: A {lin.A.shape}, B {lin.B.shape}, C {lin.C.shape}, D {lin.D.shape} "
+          f"(states {', '.join(lin.state_names[:4])}{', ...' if len(lin.state_names) > 4 else ''})")
     return 0
 
 
 def cmd_run(args) -> int:
     from .cosim.run import run_scenario
     from .cosim.scenario import load_scenario
+    from .exchange.results import check_format
 
-    sc = load_scenario(args.scenario, overrides=_overrides(args.set))
-    progress = Progress()
-    res = run_scenario(sc, args.out, fmu_dir=args.fmus, progress=progress, rebuild=args.rebuild,
-                       stop_time=args.stop_time, plots=not args.no_plots, overwrite=args.overwrite)
+    fmt = check_format(args.format) if args.format else None
+    if str(args.scenario).lower().endswith(".ssp"):          # an SSP file: imported (docs/exchange.md)
+        from .exchange.ssp_run import run_ssp
+
+        progress = Progress()
+        res = run_ssp(args.scenario, _overrides(args.set), out_dir=args.out, progress=progress,
+                      stop_time=args.stop_time, plots=not args.no_plots, overwrite=args.overwrite,
+                      results_format=fmt)
+    else:
+        sc = load_scenario(args.scenario, overrides=_overrides(args.set))
+        progress = Progress(_run_stop_time(sc, args.stop_time))
+        before = _fmu_files(args.fmus)
+        _say_missing_fmus(sc, args.fmus, args.rebuild)
+        res = run_scenario(sc, args.out, fmu_dir=args.fmus, progress=progress, rebuild=args.rebuild,
+                           stop_time=args.stop_time, plots=not args.no_plots, overwrite=args.overwrite,
+                           results_format=fmt)
+        built = sorted(n for n, m in _fmu_files(args.fmus).items() if before.get(n) != m)
+        if built:
+            res.summary.setdefault("notes", []).append(f"built {', '.join(built)} into {args.fmus}")
     progress.finish()
-    for w in res.summary.get("warnings", []):
+    for w in res.summary.get("warnings", []) + ([res.summary["plot_error"]] if res.summary.get("plot_error") else []):
         print(f"flexfmu: warning: {w}", file=sys.stderr)
-    detail = f" ({res.message})" if res.message and res.message != res.verdict else ""
-    print(f"wrote {res.path} and summary.json: {res.verdict}{detail}")
+    print(_run_line(res))
     if res.verdict == "interrupted":
         return 130
     return 0 if res.verdict in ("completed", "tumbled", "stopped") else 1
+
+
+def _run_stop_time(sc, stop_time):
+    """The run's stop time [s] for the progress lines (None when it cannot be told yet:
+    the run itself then reports the problem)."""
+    from .cosim.run import _times
+
+    try:
+        return _times(sc, stop_time)[1]
+    except ValueError:
+        return None
+
+
+def _fmu_files(folder) -> dict:
+    """{name: (mtime, size)} of the FMUs in ``folder`` (empty when it does not exist)."""
+    d = Path(folder)
+    return {p.name: (p.stat().st_mtime_ns, p.stat().st_size) for p in d.glob("*.fmu")} if d.is_dir() else {}
+
+
+def _say_missing_fmus(sc, folder, rebuild: bool) -> None:
+    """A line on stderr before the FMUs of built-in names that are missing in ``folder`` are
+    built there (a run without --fmus builds into ./fmus: never silently)."""
+    from .config import builtin_names
+
+    names = set(builtin_names()) | {"orbit", "controller"}
+    wanted = sorted({f"{f.fmu}.fmu" for f in sc.fmus if f.fmu in names})
+    missing = wanted if rebuild else [n for n in wanted if not (Path(folder) / n).is_file()]
+    if missing:
+        why = "--rebuild" if rebuild else "missing"
+        print(f"flexfmu: building {', '.join(missing)} into {folder}/ ({why}; --fmus DIR to use another folder)",
+              file=sys.stderr)
+
+
+def _run_line(res) -> str:
+    """The last line of ``flexfmu run``: the files written, where, and the verdict with its
+    message (said once: never "completed (completed)")."""
+    folder = Path(res.path).parent if res.path else None
+    known = ("results.csv", "summary.json", "results.parquet", "results.mat", "results.h5", "results.units.csv",
+             "libration.png", "tips.png", "modes.png", "report.html")
+    files = [n for n in known if folder is not None and (folder / n).is_file()]
+    msg = str(res.message or "")
+    outcome = msg if msg.startswith(res.verdict) else (f"{res.verdict}: {msg}" if msg else res.verdict)
+    notes = "".join(f"; {n}" for n in res.summary.get("notes", []))
+    return f"wrote {', '.join(files)} in {folder}: {outcome}{notes}"
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -268,6 +364,13 @@ def make_parser() -> argparse.ArgumentParser:
     sp.add_argument("--loads", default=None, metavar="FILE.csv",
                     help="time-varying loads: header time,<target>... (torque_x, torque_y, torque_z [N m] or a "
                          "coordinate such as B1.z1), piecewise linear between rows (docs/spacecraft-toml.md)")
+    sp.add_argument("--format", choices=("csv", "parquet", "mat", "h5"), default=None,
+                    help="also write results.parquet / .mat / .h5 (or, for csv, the units sidecar "
+                         "results.units.csv) with units and descriptions; results.csv is always written "
+                         "(docs/exchange.md)")
+    sp.add_argument("--no-plots", action="store_true",
+                    help="write results.csv and simulate.json only: no libration.png, tips.png, modes.png, "
+                         "report.html (benchmarks, batches)")
     sp.set_defaults(func=cmd_simulate)
 
     dp = sub.add_parser("describe", help="coordinates and outputs of a spacecraft")
@@ -280,10 +383,14 @@ def make_parser() -> argparse.ArgumentParser:
     lp.add_argument("spacecraft")
     lp.add_argument("--set", action="append", metavar="NAME=VALUE")
     lp.add_argument("--out", default="out", metavar="DIR")
+    lp.add_argument("--format", choices=("npz", "mat", "json"), default="npz",
+                    help="linear.npz (default), linear.mat (MATLAB, scipy.io.loadmat) or linear.json: A, B, C, D "
+                         "with state, input and output names, units and the operating point (docs/exchange.md)")
     lp.set_defaults(func=cmd_linearize)
 
     rp = sub.add_parser("run", help="co-simulate a scenario (FMUs + master), writes results, summary, plots")
-    rp.add_argument("scenario", help="scenario TOML file (see docs/scenarios.md)")
+    rp.add_argument("scenario", help="scenario TOML file (see docs/scenarios.md) or an SSP file (.ssp, "
+                                     "docs/exchange.md)")
     rp.add_argument("--set", action="append", metavar="NAME=VALUE",
                     help="override an FMU parameter (INSTANCE.PARAM), a spacecraft description override "
                          "(INSTANCE.overrides.NAME) or an experiment setting (experiment.stop_time, "
@@ -296,10 +403,15 @@ def make_parser() -> argparse.ArgumentParser:
     rp.add_argument("--overwrite", action="store_true",
                     help="replace the results of a previous run in DIR (files flexfmu did not write are kept: "
                          "the run refuses)")
+    rp.add_argument("--format", choices=("csv", "parquet", "mat", "h5"), default=None,
+                    help="also write results.parquet / .mat / .h5 (or, for csv, the units sidecar "
+                         "results.units.csv) with units and descriptions (docs/exchange.md)")
     rp.set_defaults(func=cmd_run)
     __import__("flexfmu.fem.commands", fromlist=["add_modes_parser"]).add_modes_parser(sub)
     __import__("flexfmu.fmi.commands", fromlist=["register"]).register(sub)  # build, inspect, validate, fmu-env
     __import__("flexfmu.batch.commands", fromlist=["register"]).register(sub)  # batch
+    __import__("flexfmu.plots.replot", fromlist=["register"]).register(sub)  # plot RESULTS.csv
+    __import__("flexfmu.exchange.commands", fromlist=["register"]).register(sub)  # ssp export
     return ap
 
 
@@ -333,6 +445,28 @@ def _join_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+#: the kind of file a command reads, named in its error messages
+FILE_KINDS = {"simulate": "spacecraft description", "describe": "spacecraft description",
+              "linearize": "spacecraft description", "modes": "spacecraft description", "build": "spacecraft description",
+              "run": "scenario", "batch": "batch file", "plot": "results file"}
+
+
+def _bad_input(e: Exception, argv: list) -> str:
+    """The message of bad input ``e``; a ConfigError's heading names the kind of file at
+    fault (the command's: spacecraft description, scenario, batch file), or the command line
+    when no problem lies in a file."""
+    from .config.errors import ConfigError
+    from .outdir import OutputError
+
+    if not isinstance(e, ConfigError) or isinstance(e, OutputError) or not e.problems:
+        return str(e)
+    command = next((a for a in argv if not a.startswith("-")), "")
+    in_files = [p for p in e.problems if p.file]
+    kind = FILE_KINDS.get(command, "input") if in_files else "command line"
+    n = len(e.problems)
+    return "\n  ".join([f"{n} problem{'s' if n != 1 else ''} in the {kind}:"] + [str(p) for p in e.problems])
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
@@ -346,7 +480,7 @@ def main(argv=None) -> int:
         print(f"flexfmu: {e}", file=sys.stderr)
         return 1
     except (ValueError, KeyError) as e:        # ConfigError (bad input) is a ValueError
-        print(f"flexfmu: {e}", file=sys.stderr)
+        print(f"flexfmu: {_bad_input(e, argv)}", file=sys.stderr)
         return 2
     except RuntimeError as e:           # a unit (FMU) failed outside a run, e.g. while loading
         print(f"flexfmu: {e}", file=sys.stderr)

@@ -14,6 +14,7 @@ import csv
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -26,7 +27,7 @@ import pytest
 from flexfmu.cli import Progress, main
 
 STIFF = "B2.EI_z=67752600000000"          # pmc's B2 (a radiator) 1e9 times stiffer: 3.18 kHz
-SFU10 = ["simulate", "sfu", "--stop-time", "10"]
+SFU10 = ["simulate", "sfu", "--stop-time", "10", "--no-plots"]      # the plots: tests/plots
 
 
 def _csv(path):
@@ -134,13 +135,14 @@ def test_the_short_last_interval_holds_the_state_at_the_stop_time(tmp_path):
 
 
 def test_a_completed_run_says_what_it_wrote_where(tmp_path, capsys):
-    assert main([*SFU10, "--interval", "5", "--out", str(tmp_path)]) == 0
+    plots = ["libration.png", "tips.png", "modes.png", "report.html"]
+    assert main([*SFU10[:-1], "--interval", "5", "--out", str(tmp_path)]) == 0      # with the plots
     last = capsys.readouterr().out.strip().splitlines()[-1]
     assert last.startswith(f"wrote {tmp_path / 'results.csv'} (3 samples to t = 10 s")
-    assert f"and {tmp_path / 'simulate.json'}: completed;" in last
+    assert f", simulate.json, {', '.join(plots)} in {tmp_path}: completed;" in last
     s = _summary(tmp_path)
     assert (s["verdict"], s["status"], s["message"], s["warnings"]) == ("completed", 0, "completed", [])
-    assert s["files"] == ["results.csv", "simulate.json"] and s["t_reached"] == 10.0
+    assert s["files"] == ["results.csv", "simulate.json"] + plots and s["t_reached"] == 10.0
     assert json.loads((tmp_path / ".flexfmu-run.json").read_text())["outcome"] == "finished"
 
 
@@ -472,5 +474,8 @@ def test_progress_on_a_terminal_is_a_bar_and_a_warning_starts_a_new_line():
     prog.message("flexfmu: warning: w")
     clock.t = 0.4
     prog(1.0)
-    assert buf.getvalue() == ("\r[##########" + "." * 30 + "]  25.0 %\nflexfmu: warning: w\n"
-                              "\r[" + "#" * 40 + "] 100.0 %\n")
+    text = buf.getvalue()                     # a tqdm bar: redrawn in place with \r, closed with \n
+    assert "\rflexfmu: warning: w\n" in text   # the bar cleared, the warning on a line of its own
+    after = text.split("flexfmu: warning: w\n", 1)[1]
+    assert " 25%|" in after and "25/100 s" in after          # the bar redrawn below the warning
+    assert re.search(r"\rflexfmu: 100%\|#+\| 100/100 s \[[0-9:]+<[0-9:]+\]\n$", text)

@@ -101,10 +101,7 @@ def write_plots(spec, df, folder: Path) -> list[str]:
     categories; a metric's limit as a dashed line); ``plots/<metric>-hist.png`` for a batch
     with random parameters.
     Returns the paths written (relative to the batch folder)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..plots.style import new_figure, save
 
     folder.mkdir(exist_ok=True)
     for old in folder.glob("*.png"):           # only this run's plots stay
@@ -116,7 +113,8 @@ def write_plots(spec, df, folder: Path) -> list[str]:
         if params and not all(math.isnan(v) for v in y):
             ncols = min(3, len(params))
             nrows = -(-len(params) // ncols)
-            fig, axes = plt.subplots(nrows, ncols, figsize=(4.2 * ncols, 3.4 * nrows + 0.4), squeeze=False)
+            fig = new_figure(4.2 * ncols + 1.2, 3.4 * nrows + 0.4)
+            axes = fig.subplots(nrows, ncols, squeeze=False)
             for ax in axes.flat[len(params):]:
                 ax.set_visible(False)
             for ax, p in zip(axes.flat, params):
@@ -129,14 +127,13 @@ def write_plots(spec, df, folder: Path) -> list[str]:
                 ax.set_ylabel(f"{m.name}\n({m.stat} of {m.variable})")
                 ax.grid(alpha=0.3)
             _legend(fig, df)
-            fig.suptitle(f"{spec.name}: {m.name}", fontsize=10)
-            fig.tight_layout()
-            fig.savefig(folder / f"{m.name}.png", dpi=90)
-            plt.close(fig)
+            _title(fig, f"{spec.name}: {m.name}", df)
+            save(fig, folder, f"{m.name}.png", dpi=90)
             written.append(f"plots/{m.name}.png")
         finite = y[~(y != y)]
         if spec.random is not None and finite.size:
-            fig, ax = plt.subplots(figsize=(5, 3.6))
+            fig = new_figure(5, 3.6)
+            ax = fig.subplots()
             ax.hist(finite, bins=max(5, min(40, int(math.sqrt(finite.size)) + 1)), color="tab:blue", alpha=0.8)
             title = f"{spec.name}: {finite.size} of {len(y)} members"
             if m.limit is not None:
@@ -148,9 +145,8 @@ def write_plots(spec, df, folder: Path) -> list[str]:
             ax.set_ylabel("members")
             ax.set_title(title, fontsize=9)
             ax.grid(alpha=0.3)
-            fig.tight_layout()
-            fig.savefig(folder / f"{m.name}-hist.png", dpi=90)
-            plt.close(fig)
+            _title(fig, f"{spec.name}: {m.name}", df)
+            save(fig, folder, f"{m.name}-hist.png", dpi=90)
             written.append(f"plots/{m.name}-hist.png")
     return written
 
@@ -191,9 +187,23 @@ def _scatter(ax, df, p, y) -> None:
 
 
 def _legend(fig, df) -> None:
+    """The verdicts' colours, outside the panels (right of them), when there is more than one."""
     from matplotlib.lines import Line2D
 
     present = [v for v in COLORS if v in set(df["verdict"])]
     if len(present) > 1:
         handles = [Line2D([], [], marker="o", ls="", color=COLORS[v], label=v) for v in present]
-        fig.legend(handles=handles, loc="upper right", fontsize=7)
+        fig.legend(handles=handles, loc="outside right upper", fontsize=7, frameon=False)
+
+
+def _title(fig, text: str, df) -> None:
+    """The figure's title; as for a single run's plots, in red with the count when members did
+    not complete (failed, tumbled, ...)."""
+    verdicts = list(df["verdict"])
+    bad = [v for v in verdicts if v != "completed"]
+    if bad:
+        from collections import Counter
+
+        counts = ", ".join(f"{n} {v}" for v, n in sorted(Counter(bad).items()))
+        text += f" \u2014 {len(bad)} of {len(verdicts)} members not completed ({counts})"
+    fig.suptitle(text, fontsize=10, color="tab:red" if bad else "black")

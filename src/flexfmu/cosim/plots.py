@@ -1,82 +1,71 @@
-"""PNG plots of a run, in the study's style: libration and tip deflections
-against time in orbits."""
+"""The plots of a co-simulation run (``flexfmu run``): a thin layer over
+:mod:`flexfmu.plots`, which draws them (the same figures as ``flexfmu simulate``)."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
 import numpy as np
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_run(t: np.ndarray, names: Sequence[str], Y: np.ndarray, out_dir: Path, title: str,
-             orbit_period: Optional[float] = None, declare: Optional[Callable[[str], Path]] = None) -> list[Path]:
-    """Write ``libration.png`` (pitch, roll, yaw [deg]) and ``tips.png`` (tip
-    deflections [mm]) for every instance that has them; returns the paths.
-    ``declare(name)`` (an output folder's ``record``) is called before each file is
-    written; a plot whose writing fails (or is interrupted) is removed."""
-    plt = _plt()
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+             orbit_period: Optional[float] = None, declare: Optional[Callable[[str], Path]] = None,
+             summary: Optional[dict] = None, scenario=None) -> list[Path]:
+    """Write ``libration.png``, ``tips.png``, ``modes.png`` (each when its columns are
+    recorded) and, with ``summary``, ``report.html`` into ``out_dir``; returns the paths.
+    ``summary`` (summary.json's content) gives the verdict shown in the titles;
+    ``scenario`` (a :class:`~flexfmu.cosim.scenario.Scenario`) the member groups, the
+    linear model's frequencies and the text in the report.  ``declare(name)`` (an output
+    folder's ``record``) is called before each file is written."""
+    from ..plots import RunInfo, event_time, write_all
+    from ..plots import sources
 
-    def save(fig, name):
-        p = declare(name) if declare is not None else out_dir / name
+    summary = summary or {}
+    verdict = summary.get("verdict", "completed")
+    info = RunInfo(title, verdict, summary.get("message", ""), event_time(verdict, summary.get("time_reached")),
+                   orbit_period)
+    groups, linear, known, notes = None, [], None, []
+    if scenario is not None:
+        groups, linear, known, notes = _from_scenario(scenario, names, float(t[-1]) if np.size(t) else 0.0)
+    if notes:
+        summary.setdefault("plot_notes", []).extend(notes)
+    return write_all(t, names, Y, out_dir, info, summary, declare=declare, groups=groups, linear=linear,
+                     known=known, source=sources.scenario_text(scenario) if scenario is not None else None,
+                     report=bool(summary))
+
+
+#: FMU parameters that move the linear model (lengths, schedule, stiffness options): with any of
+#: these set, the description's linear model no longer describes the FMU
+_MODEL_PARAMETERS = ("deploy_", "stiffening", "linear", "damping_ratio")
+
+
+def _from_scenario(scenario, names, t_end: float):
+    """(groups, linear marks, modal coordinate names, notes) of the first spacecraft
+    instance that has columns in the recording."""
+    from ..dynamics.structure import build
+    from ..plots import sources
+    from ..plots.columns import modal
+
+    notes: list[str] = []
+    for spec in scenario.fmus:
+        if not any(n.startswith(spec.name + ".") for n in names):
+            continue
         try:
-            fig.savefig(p, dpi=110, format="png")
-        except BaseException:
-            p.unlink(missing_ok=True)          # no half-written plot beside the results
-            raise
-        finally:
-            plt.close(fig)
-        paths.append(p)
-
-    x = t / orbit_period if orbit_period else t
-    xlabel = "time [orbits]" if orbit_period else "time [s]"
-    paths = []
-    lib = [(i, n) for i, n in enumerate(names) if n.split(".", 1)[-1] in ("pitch", "roll", "yaw")]
-    if lib:
-        fig, axes = plt.subplots(len(lib), 1, sharex=True, figsize=(7, 1.9 * len(lib) + 0.6))
-        for ax, (i, n) in zip(np.atleast_1d(axes), lib):
-            y = np.degrees(Y[:, i])
-            ax.plot(x, y, lw=1.0)
-            _floor_range(ax, y, 1e-3)           # round-off stays flat, not magnified
-            ax.set_ylabel(f"{n.split('.', 1)[-1]} [deg]")
-            ax.grid(alpha=0.3)
-        np.atleast_1d(axes)[-1].set_xlabel(xlabel)
-        fig.suptitle(f"{title}: libration")
-        fig.tight_layout()
-        save(fig, "libration.png")
-    tips = [(i, n) for i, n in enumerate(names) if ".tip" in n]
-    if tips:
-        fig, ax = plt.subplots(figsize=(7, 3.2))
-        allv = []
-        for i, n in tips:
-            ax.plot(x, 1e3 * Y[:, i], lw=1.0, label=n)
-            allv.append(1e3 * Y[:, i])
-        _floor_range(ax, np.concatenate(allv), 1e-4)
-        ax.set_ylabel("tip deflection [mm]")
-        ax.set_xlabel(xlabel)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=max(1, math.ceil(len(tips) / 6)))
-        fig.suptitle(f"{title}: tip deflections")
-        fig.tight_layout()
-        save(fig, "tips.png")
-    return paths
-
-
-def _floor_range(ax, y: np.ndarray, floor: float) -> None:
-    """At least +-floor around the data's centre on the y axis."""
-    if y.size and np.all(np.isfinite(y)):
-        lo, hi = float(np.min(y)), float(np.max(y))
-        if hi - lo < 2 * floor:
-            c = 0.5 * (lo + hi)
-            ax.set_ylim(c - floor, c + floor)
+            sc = sources.spacecraft_of(spec)
+        except ValueError as e:                      # the run loaded it: should not happen, but say so
+            notes.append(f"{spec.name}: description not loaded for the plots: {e}")
+            continue
+        if sc is None:
+            continue
+        model = build(sc)
+        linear = []
+        if modal(names, model.layout.names):
+            moved = [k for k in spec.parameters if any(m in k for m in _MODEL_PARAMETERS)]
+            if moved:
+                notes.append(f"{spec.name}: linear-model frequencies not marked: FMU parameters "
+                             f"{', '.join(sorted(moved))} change the model")
+            else:
+                linear, more = sources.linear_marks(model, sc.orbit.to_orbit(), t_end)
+                notes += more
+        return sources.groups_of(sc), linear, model.layout.names, notes
+    return None, [], None, notes

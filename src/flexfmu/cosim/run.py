@@ -15,7 +15,8 @@ files is refused unless ``overwrite``, which clears it first):
   stop condition with that verdict; ``failed at t`` with the message;
   ``interrupted at t`` on Ctrl-C), per recorded output min, max and final
   value, the time reached, step statistics, warnings, wall time;
-* ``libration.png``, ``tips.png`` unless ``plots=False``.
+* ``libration.png``, ``tips.png``, ``modes.png`` (each when recorded) and
+  ``report.html`` unless ``plots=False``.
 
 Time: the run is an integer number of communication steps of
 ``experiment.step``; a stop time that is not a whole number of them ends
@@ -297,22 +298,25 @@ def _port_problems(scenario: Scenario, units: dict, record: list) -> list[Proble
 
 def run_scenario(scenario: Scenario, out_dir, fmu_dir="fmus", progress: Optional[Callable[[float], None]] = None,
                  rebuild: bool = False, stop_time: Optional[float] = None, plots: bool = True,
-                 overwrite: bool = False) -> RunSummary:
+                 overwrite: bool = False, results_format: Optional[str] = None) -> RunSummary:
     """Run ``scenario``; ``stop_time`` [s] overrides the scenario's (shortened runs);
     ``plots=False`` writes results and summary only (batches); ``overwrite`` lets
     the run replace another run's files in ``out_dir``.  Bad input raises
     ConfigError before any step (and, for times and the folder, before any FMU is
-    built); a run that fails, tumbles or is interrupted returns its verdict."""
+    built); a run that fails, tumbles or is interrupted returns its verdict.
+    ``results_format`` (``--format``, :mod:`flexfmu.exchange.results`) adds that file."""
     from ..outdir import prepare_output
 
     _times(scenario, stop_time)                  # before the folder is touched
     with prepare_output(out_dir, kind="run", overwrite=overwrite) as out:
-        return run_in_folder(scenario, out, fmu_dir, progress, rebuild, stop_time, plots)
+        return run_in_folder(scenario, out, fmu_dir, progress, rebuild, stop_time, plots,
+                             results_format=results_format)
 
 
 def run_in_folder(scenario: Scenario, out, fmu_dir="fmus", progress: Optional[Callable[[float], None]] = None,
                   rebuild: bool = False, stop_time: Optional[float] = None, plots: bool = True,
-                  fmu_paths: Optional[dict] = None, unzip_dirs: Optional[dict] = None) -> RunSummary:
+                  fmu_paths: Optional[dict] = None, unzip_dirs: Optional[dict] = None,
+                  results_format: Optional[str] = None) -> RunSummary:
     """:func:`run_scenario` into an already prepared and locked
     :class:`~flexfmu.outdir.OutputFolder` ``out`` (a batch member declares its own
     files beside the run's).  ``fmu_paths`` maps instance names to FMU files
@@ -325,7 +329,7 @@ def run_in_folder(scenario: Scenario, out, fmu_dir="fmus", progress: Optional[Ca
     stream = ResultsStream(out.record("results.csv"), master.recording.names)
     master.recording.sink = stream.append
     wall = _drive(master, progress, stream.close)
-    return _finish(scenario, master, out, T, period, wall, plots, stream.error)
+    return _finish(scenario, master, out, T, period, wall, plots, stream.error, results_format)
 
 
 def run_in_memory(scenario: Scenario, fmu_dir="fmus", progress: Optional[Callable[[float], None]] = None,
@@ -341,7 +345,7 @@ def run_in_memory(scenario: Scenario, fmu_dir="fmus", progress: Optional[Callabl
 
 def run(scenario, overrides=None, *, stop_time: Optional[float] = None, out=None, fmus=None,
         plots: bool = False, overwrite: bool = False, rebuild: bool = False,
-        progress: Optional[Callable[[float], None]] = None) -> RunSummary:
+        progress: Optional[Callable[[float], None]] = None, results_format: Optional[str] = None) -> RunSummary:
     """Run a scenario (a TOML path or a :class:`Scenario`) with ``overrides`` (a mapping,
     (name, value) pairs or ``"NAME=VALUE"`` strings; the names of ``flexfmu run --set``)
     and return a :class:`RunSummary` whose ``data`` is the recording (structured array,
@@ -351,13 +355,24 @@ def run(scenario, overrides=None, *, stop_time: Optional[float] = None, out=None
     with ``plots``, the plots are written there as by ``flexfmu run``.  ``fmus`` is
     where FMUs are found and missing ones built (default: :func:`default_fmu_dir`).
     Bad input raises ConfigError naming file, key and override; a run that fails,
-    tumbles or is interrupted returns its verdict."""
+    tumbles or is interrupted returns its verdict.  ``results_format`` (with ``out``):
+    csv, parquet, mat or h5, as ``--format``; an ``.ssp`` file is imported and run
+    (:func:`flexfmu.exchange.ssp_run.run_ssp`; docs/exchange.md)."""
+    if results_format is not None:
+        from ..exchange.results import check_format
+
+        check_format(results_format, "results_format")
+    if not isinstance(scenario, Scenario) and str(scenario).lower().endswith(".ssp"):
+        from ..exchange.ssp_run import run_ssp
+
+        return run_ssp(scenario, overrides, out_dir=out, progress=progress, stop_time=stop_time, plots=plots,
+                       overwrite=overwrite, results_format=results_format)
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     sc = with_overrides(sc, override_pairs(overrides))
     fmu_dir = default_fmu_dir() if fmus is None else Path(fmus)
     if out is None:
         return run_in_memory(sc, fmu_dir, progress, rebuild, stop_time)
-    return run_scenario(sc, out, fmu_dir, progress, rebuild, stop_time, plots, overwrite)
+    return run_scenario(sc, out, fmu_dir, progress, rebuild, stop_time, plots, overwrite, results_format)
 
 
 def override_pairs(overrides) -> list:
@@ -600,17 +615,25 @@ def _summary(scenario: Scenario, master, T: float, period: Optional[float], wall
 
 
 def _finish(scenario: Scenario, master, out, T: float, period: Optional[float], wall: float,
-            plots: bool, write_error: Optional[str] = None) -> RunSummary:
+            plots: bool, write_error: Optional[str] = None, results_format: Optional[str] = None) -> RunSummary:
     summary = _summary(scenario, master, T, period, wall, write_error)
     verdict = summary["verdict"]
     t, Y = master.recording.arrays()
     names = master.recording.names
     spath = out.record("summary.json")
     _write_json(spath, summary)
+    if results_format:                 # --format: the recorded arrays with units and descriptions
+        from ..exchange.results import table_of_master, write as write_results
+
+        write_results(table_of_master(master, {"source": scenario.name, "kind": "run", "verdict": verdict}),
+                      out.path, results_format, declare=out.record)
     message = master.message
     if t.size and plots:
         try:
-            plot_run(t, names, Y, out.path, scenario.name, period, declare=out.record)
+            plot_run(t, names, Y, out.path, scenario.name, period, declare=out.record, summary=summary,
+                     scenario=scenario)
+            if summary.get("plot_notes"):          # what the plots could not show, said in the summary
+                _write_json(spath, summary)
         except KeyboardInterrupt:
             summary["plot_error"] = "interrupted while plotting"
             verdict, message = "interrupted", f"interrupted while plotting (results complete: {master.message})"

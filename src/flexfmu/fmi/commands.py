@@ -5,7 +5,8 @@
     flexfmu validate FMU ...                                  flexfmu's checks of the archive (readable, member paths,
                                                               this platform's binary) + fmpy's validation;
                                                               exit code = number of problems (max 255)
-    flexfmu fmu-env                                           versions of what the FMUs need
+    flexfmu fmu-env [--shell]                                 what a host needs: nothing (native FMUs), the
+                                                              variables of the pythonfmu FMUs; versions
 """
 from __future__ import annotations
 
@@ -22,20 +23,44 @@ def cmd_build(args) -> int:
         from ..config import builtin_names
         from .native_build import build_native_fmu
 
-        out = Path(args.out if args.out is not None else "fmus/native")
+        out = Path(args.out if args.out is not None else "fmus/native" + ("/fmi3" if args.fmi == 3 else ""))
         names = args.spacecraft or [n for n in builtin_names() if n != "pmc-system"]
-        paths = [build_native_fmu(n, out) for n in names]
+        paths = [build_native_fmu(n, out, fmi_version=args.fmi) for n in names]
+        if args.fmi == 2:       # as the pythonfmu set: orbit.fmu, and controller.fmu when sfu is built
+            from .native_small import build_native_controller_fmu, build_native_orbit_fmu
+
+            if not args.no_orbit:
+                paths.append(build_native_orbit_fmu(out))
+            if "sfu" in [str(n) for n in names]:
+                paths.append(build_native_controller_fmu(out, "sfu"))
+        else:
+            print("note: the native orbit and controller FMUs are FMI 2.0 only: not built with --fmi 3")
+    elif args.fmi != 2:
+        raise ValueError(f"--fmi {args.fmi}: the pythonfmu FMUs are FMI 2.0 only; FMI 3.0 FMUs are native "
+                         "(flexfmu build --native --fmi 3)")
     else:
         paths = build_fmus(args.spacecraft or None, Path(args.out or "fmus"), orbit=not args.no_orbit)
     n_bad = 0
     for p in paths:
-        problems = validation_problems(p)
+        if args.fmi == 3:       # flexfmu's own reader runs FMI 2.0 FMUs: fmpy's checks and reader
+            from fmpy import read_model_description
+
+            from .native_build import fmi3_validation_problems
+
+            problems = fmi3_validation_problems(p)
+            md = read_model_description(str(p))
+        else:
+            problems = validation_problems(p)
+            md = read_description(p)
         n_bad += len(problems)
-        md = read_description(p)
         print(f"wrote {p}  ({md.coSimulation.modelIdentifier}, guid {md.guid}, {len(md.modelVariables)} variables, "
               f"{'valid' if not problems else f'{len(problems)} problems'})")
         for pr in problems:
             print(f"  {pr}")
+    if len(paths) > 1:                     # the last line says it all (one FMU: its own line does)
+        folders = sorted({str(Path(p).parent) for p in paths})
+        print(f"wrote {len(paths)} FMUs into {', '.join(folders)}: {', '.join(Path(p).name for p in paths)} "
+              f"({'all valid' if not n_bad else f'{n_bad} problems'})")
     return 1 if n_bad else 0
 
 
@@ -120,9 +145,53 @@ def cmd_validate(args) -> int:
     return min(total, 255)
 
 
-def cmd_fmu_env(args) -> int:
+def pythonfmu_host_environment() -> dict:
+    """What a non-Python host needs to run this Python's pythonfmu FMUs (docs/fmus.md):
+    ``{"LD_PRELOAD": path or None, "PYTHONHOME": path, "PYTHONPATH": path, "problems": [...]}``.
+
+    * ``LD_PRELOAD``: this Python's shared libpython (sysconfig LIBDIR / INSTSONAME): pythonfmu's
+      library does not link it, and without it the status shim reports ``undefined symbol:
+      _Py_NoneStruct`` (fmi2Fatal at fmi2Instantiate); None when this Python has none;
+    * ``PYTHONHOME``: ``sys.base_prefix``, the standard library of that libpython;
+    * ``PYTHONPATH``: the site-packages folders that hold numpy and scipy (a venv's are not
+      on the embedded interpreter's path; the FMU carries flexfmu and pythonfmu itself)."""
     import os
+    import sysconfig
+
+    problems = []
+    libdir, soname = sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("INSTSONAME")
+    lib = os.path.join(libdir, soname) if libdir and soname else None
+    if lib is None or not os.path.isfile(lib) or not sysconfig.get_config_var("Py_ENABLE_SHARED"):
+        problems.append(f"this Python ({sys.executable}) has no shared libpython (LIBDIR {libdir!r}, INSTSONAME "
+                        f"{soname!r}): its pythonfmu FMUs run only inside a Python process (fmpy)")
+        lib = None
+    folders = []
+    for name in ("numpy", "scipy"):
+        try:
+            mod = __import__(name)
+        except ImportError:
+            problems.append(f"{name} is not installed in this Python: the pythonfmu FMUs import it")
+            continue
+        folder = os.path.dirname(os.path.dirname(os.path.abspath(mod.__file__)))
+        if folder not in folders:
+            folders.append(folder)
+    return {"LD_PRELOAD": lib, "PYTHONHOME": sys.base_prefix, "PYTHONPATH": os.pathsep.join(folders),
+            "problems": problems}
+
+
+def cmd_fmu_env(args) -> int:
+    import shlex
     from importlib import metadata
+
+    env = pythonfmu_host_environment()
+    names = ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")
+    if args.shell:                      # eval "$(flexfmu fmu-env --shell)"
+        for pr in env["problems"]:
+            print(f"# {pr}")
+        for n in names:
+            if env[n]:
+                print(f"export {n}={shlex.quote(env[n])}")
+        return 1 if env["LD_PRELOAD"] is None else 0
 
     def ver(name):
         try:
@@ -131,7 +200,7 @@ def cmd_fmu_env(args) -> int:
             return "not installed"
 
     print(f"python      {platform.python_version()} ({sys.executable}), {platform.system()} {platform.machine()}")
-    for name in ("numpy", "scipy", "numba", "fmpy", "pythonfmu", "flexfmu"):
+    for name in ("numpy", "scipy", "fmpy", "pythonfmu", "flexfmu"):
         print(f"{name:11s} {ver(name)}")
     try:
         from pythonfmu.builder import FmuBuilder
@@ -139,8 +208,26 @@ def cmd_fmu_env(args) -> int:
         print(f"pythonfmu binary for this platform: {'yes' if FmuBuilder.has_binary() else 'NO'}")
     except Exception as e:  # noqa: BLE001
         print(f"pythonfmu binary: unknown ({e})")
-    print(f"FLEXFMU_NUMBA={os.environ.get('FLEXFMU_NUMBA', '(unset: numba used when importable)')}")
-    print("an FMU needs: this Python with numpy and scipy (numba optional); it carries its own flexfmu copy")
+    print()
+    print("native FMUs (flexfmu build --native): a host needs nothing: no Python, no environment variable, no "
+          "fmuResourceLocation (the binary links libc and libm only; the model is compiled in)")
+    print()
+    print("pythonfmu FMUs (flexfmu build): a non-Python host (a C program, ecos, libcosim, OMSimulator, ...) must "
+          "set, for the Python they were built with:")
+    why = {"LD_PRELOAD": "pythonfmu's library does not link libpython (without it: 'undefined symbol: "
+                         "_Py_NoneStruct', fmi2Fatal)",
+           "PYTHONHOME": "the standard library of that libpython",
+           "PYTHONPATH": "numpy and scipy for the embedded interpreter (the FMU carries flexfmu and pythonfmu)"}
+    for n in names:
+        print(f"  {n}={env[n] or '(none: see below)'}")
+        print(f"      {why[n]}")
+    print("  and pass fmuResourceLocation = the file:// URI of the extracted FMU's resources/ folder (pythonfmu "
+          "loads its slave script from there; a wrong one crashes fmi2Instantiate)")
+    print("  known: such a host process may still die at exit (SIGSEGV) after every call returned fmi2OK "
+          "(pythonfmu 0.7 finalizes Python from its worker thread): prefer the native FMUs")
+    for pr in env["problems"]:
+        print(f"  problem: {pr}")
+    print("  shell: eval \"$(flexfmu fmu-env --shell)\"")
     return 0
 
 
@@ -150,10 +237,12 @@ def register(sub) -> None:
     bp.add_argument("spacecraft", nargs="*", help="built-in names or TOML paths (default: every built-in)")
     bp.add_argument("--out", default=None, metavar="DIR", help="default fmus/ (fmus/native/ with --native)")
     bp.add_argument("--no-orbit", action="store_true", help="do not build orbit.fmu")
+    bp.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                    help="FMI version of the native FMUs (default 2; 3: FMI 3.0 ME + CS into fmus/native/fmi3/)")
     bp.add_argument("--native", action="store_true",
-                    help="native spacecraft FMUs from the compiled C core instead: FMI 2.0 Model Exchange + "
-                         "Co-Simulation, no Python at run time (first increment: spacecraft only, not yet used "
-                         "by `flexfmu run`)")
+                    help="native FMUs compiled from C instead, no Python at run time: the spacecraft as Model "
+                         "Exchange + Co-Simulation (FMI 2.0, or 3.0 with --fmi 3), orbit.fmu and controller.fmu "
+                         "(FMI 2.0 co-simulation); not yet used by `flexfmu run` (give their paths in a scenario)")
     bp.set_defaults(func=cmd_build)
 
     ip = sub.add_parser("inspect", help="model description and variables of an FMU")
@@ -166,5 +255,9 @@ def register(sub) -> None:
     vp.add_argument("fmu", nargs="+")
     vp.set_defaults(func=cmd_validate)
 
-    ep = sub.add_parser("fmu-env", help="versions of the packages the FMUs need")
+    ep = sub.add_parser("fmu-env", help="what a host needs to run the FMUs: nothing for native ones; the "
+                                        "environment variables for the pythonfmu ones, and package versions")
+    ep.add_argument("--shell", action="store_true",
+                    help="print only the pythonfmu FMUs' variables, as export lines "
+                         "(eval \"$(flexfmu fmu-env --shell)\")")
     ep.set_defaults(func=cmd_fmu_env)
