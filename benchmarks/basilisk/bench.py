@@ -99,11 +99,12 @@ def configs(case: str, args) -> list[dict]:
                                     "--path", "scipy", "--rtol", rtol, "--out", "{out}"]))
 
     def cli(rtol, engine):
+        # --no-plots: like the Basilisk script, results only (the plots cost ~1.5 s of matplotlib)
         out.append(dict(code="flexfmu simulate", family="flexfmu", ref=False, cli=True,
-                        label=f"flexfmu simulate --engine {engine} --rtol {rtol}",
+                        label=f"flexfmu simulate --engine {engine} --rtol {rtol} --no-plots",
                         cmd=nice + [args.flexfmu_cli, "simulate", str(TOML), "--stop-time", stop,
                                     "--interval", dt_out, *c["cli"], "--rtol", rtol, "--engine", engine,
-                                    "--out", "{outdir}", "--overwrite"]))
+                                    "--no-plots", "--out", "{outdir}", "--overwrite"]))
 
     def bsk(integ, dt, rtol=None, atol=None, ref=False):
         tol = [] if rtol is None else ["--rtol", rtol, "--atol", atol]

@@ -22,13 +22,14 @@ spring k):
 
 The orbit adds terms of order n^2 / omega^2 ~ 1e-7 to 1e-6 (n = 1.1e-3 rad/s).
 
-flexfmu keeps a hinge rotation to second order: a point x0 of the panel sits at
-x0 (1 - b^2/2) + (h x x0) b for hinge coordinate b, which is the exact rotation
-by phi = atan(b / (1 - b^2/2)) = b + b^3/6 + ... (stretch O(b^4)).  The spring
-k b^2 / 2 is therefore k phi^2 / 2 - k phi^4 / 6 in the physical angle, a
-softening Duffing term: the frequency is lower by A^2 / 4 (A the amplitude), and
-the two codes drift apart in phase by (A^2/4) omega t, i.e. by about
-A^3 omega t / 4 [rad] in angle.
+Both codes rotate a hinged panel exactly (flexfmu since issue 14's exact hinge;
+it used to keep the rotation to second order, a softening -A^2/4 in frequency).
+The small-amplitude closed forms above are linear: the measured frequencies also
+carry the true amplitude shift of the pendulum on a spring, the same in both
+codes (about -8.2e-6 relative at A = 0.01, -8.2e-8 at 0.001; docs/model.md,
+"Joints: the exact hinge").  In orbit the codes differ by their tidal models
+(flexfmu's field on every point, Basilisk's torque on the hub), so they drift
+apart in phase by (omega_f - omega_b) t, i.e. by A |omega_f - omega_b| t in angle.
 """
 from __future__ import annotations
 
@@ -141,7 +142,7 @@ def main(argv=None) -> int:
              ("free flight, propeller, A = 0.001", 200, ["0.001", "0.001"], ["--free-flight"], "propeller"),
              ("orbit, flap, A = 0.001", 540, ["0.001", "-0.001"], [], "flap")]
     print("vs closed: the measured frequency against the code's own closed form (Basilisk: 'hub', flexfmu: "
-          "'points', free flight: 'none'), then minus the -A^2/4 of flexfmu's second-order hinge")
+          "'points', free flight: 'none'); it includes the amplitude shift, common to both")
     print(f"{'case':36s} {'code':9s} {'omega [rad/s]':>14s} {'vs closed':>10s} {'vs other':>10s} "
           f"{'max |dtheta|':>12s} {'predicted':>10s}")
     with tempfile.TemporaryDirectory() as tmp:
@@ -162,9 +163,9 @@ def main(argv=None) -> int:
             free = "--free-flight" in extra
             w_b = closed_form(q, mode, "none" if free else "hub")
             w_f = closed_form(q, mode, "none" if free else "points")
-            # the codes drift apart in phase by (omega_f - omega_b) t, flexfmu's hinge adding -A^2/4
-            pred = A * abs(w_f * (1 - A * A / 4) - w_b) * stop
-            for code, wc, wcl in (("basilisk", wb, w_b), ("flexfmu", wf, w_f * (1 - A * A / 4))):
+            # the codes drift apart in phase by (omega_f - omega_b) t: their tidal models
+            pred = A * abs(w_f - w_b) * stop
+            for code, wc, wcl in (("basilisk", wb, w_b), ("flexfmu", wf, w_f)):
                 other = wf if code == "basilisk" else wb
                 print(f"{label:36s} {code:9s} {wc:14.9f} {wc / wcl - 1:10.2e} {wc / other - 1:10.2e} "
                       f"{dth:12.3e} {pred:10.3e}")
