@@ -210,3 +210,23 @@ def test_cli_bad_loads_file_exits_2_naming_it(tmp_path, capsys):
     assert rc == 2
     assert f"{csvf}: column B1.z1: unknown coordinate 'B1.z1'" in err and "the model is rigid" in err
     assert not (tmp_path / "o").exists()                         # refused before any work
+
+
+@pytest.mark.parametrize("builder", ["pythonfmu", "native"])
+def test_fmu_builders_refuse_time_table_loads_rather_than_drop_them(tmp_path, builder):
+    """An FMU takes torques and forces as inputs; a [[loads]] table would be lost in it, so
+    both builders refuse it, naming the file and the table, and write nothing."""
+    from flexfmu.config import ConfigError
+    from flexfmu.fmi import build as fmi_build
+    from flexfmu.fmi import native_build
+
+    p = tmp_path / "rigid.toml"
+    p.write_text(RIGID_TOML)
+    with pytest.raises(ConfigError) as err:
+        if builder == "pythonfmu":
+            fmi_build.build_spacecraft_fmu(p, tmp_path / "out")
+        else:
+            native_build.build_native_fmu(p, tmp_path / "out")
+    text = str(err.value)
+    assert str(p) in text and "loads[0]" in text and "not in FMUs yet" in text and "(1)" in text
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())

@@ -203,12 +203,16 @@ def resolve(model, environment=None, actuators=None) -> Optional[Environment]:
 
 
 def refuse_in_fmu(sc, file: str = "") -> None:
-    """ConfigError naming ``file`` and the table when ``sc`` has environment or actuator loads:
+    """ConfigError naming ``file`` and the table when ``sc`` has environment, actuator or time-table loads:
     the FMUs do not evaluate them yet (their orbit is an input without the CM position), and a
     load that is accepted must not be silently dropped."""
     problems = [Problem(f"{table}[0]", f"[[{table}]] loads ({', '.join(sorted({_kind_of(s) for s in specs}))}) are "
                         "evaluated by flexfmu simulate only, not in FMUs yet: remove them to build an FMU",
                         file or None)
                 for table, specs in (("environment", sc.environment), ("actuators", sc.actuators)) if specs]
+    if getattr(sc, "loads", ()):            # the time tables: an FMU takes its torques and forces as inputs
+        problems.append(Problem("loads[0]", f"[[loads]] time tables ({len(sc.loads)}) are applied by flexfmu "
+                                "simulate only, not in FMUs yet: drive the FMU's torque and force inputs from "
+                                "the scenario instead, or remove them to build an FMU", file or None))
     if problems:
         raise ConfigError(problems)
