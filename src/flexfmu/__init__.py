@@ -9,6 +9,9 @@ Importing flexfmu imports nothing else: each entry point imports what it needs.
 """
 from __future__ import annotations
 
+#: the package version (pyproject.toml's; a test holds them equal)
+__version__ = "0.1.0"
+
 
 def run(scenario, overrides=None, **kwargs):
     """Run a scenario (a TOML path or a Scenario) with ``overrides`` (a mapping, pairs or
