@@ -14,7 +14,14 @@ sys.path.insert(0, str(TOOLS))
 from reproduction import formulas as F  # noqa: E402
 from reproduction.study_results import StudyResultsError, numbers, parse, uncovered  # noqa: E402
 
-STUDY = Path(__file__).resolve().parents[2] / "shared" / "reference" / "study-results.md"
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "reference" / "study-results.md"
+VENDORED = Path(__file__).resolve().parents[1] / "tools" / "reproduction" / "study-results.md"
+STUDY = SHARED if SHARED.is_file() else VENDORED      # a clone without ../shared uses the tool's copy
+
+
+@pytest.mark.skipif(not SHARED.is_file(), reason=f"no {SHARED} to compare the tool's copy with")
+def test_the_tools_copy_of_the_study_results_is_the_shared_file():
+    assert VENDORED.read_bytes() == SHARED.read_bytes(), f"{VENDORED} is stale: copy {SHARED} over it"
 N = 2 * math.pi / 5400.0
 
 

@@ -33,7 +33,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from reproduction import formulas as F  # noqa: E402
 from reproduction.study_results import parse, uncovered  # noqa: E402
 
-STUDY_RESULTS = ROOT.parent / "shared" / "reference" / "study-results.md"
+SHARED_STUDY_RESULTS = ROOT.parent / "shared" / "reference" / "study-results.md"
+#: a byte-identical copy kept with the tool, for clones without ../shared (tests hold them equal)
+VENDORED_STUDY_RESULTS = Path(__file__).resolve().parent / "reproduction" / "study-results.md"
+STUDY_RESULTS = SHARED_STUDY_RESULTS if SHARED_STUDY_RESULTS.is_file() else VENDORED_STUDY_RESULTS
 DEG = 180.0 / math.pi
 N_SFU = 2 * math.pi / 5400.0            # rad/s: the SFU's 90-minute circular orbit
 PERIOD_SFU = 5400.0
