@@ -13,6 +13,8 @@ from fmpy import read_model_description
 
 from flexfmu.native import build as core_build
 
+from c_host_checks import assert_twenty_clean_runs, assert_valgrind_clean  # noqa: E402 (tests/fmi_native on sys.path)
+
 HOST = Path(__file__).with_name("fmu3_c_host.c")
 
 
@@ -47,24 +49,11 @@ def _args(host3, fmu, mode, steps):
 
 @pytest.mark.parametrize("fmu, mode", [("sfu", "cs"), ("sfu", "me"), ("pmc", "cs")])
 def test_a_c_host_runs_the_fmi3_fmu_20_times_without_environment(host3, fmu, mode):
-    outs = set()
-    for _ in range(20):
-        res = subprocess.run(_args(host3, fmu, mode, 60), capture_output=True, text=True, env={}, timeout=60)
-        assert res.returncode == 0, (res.returncode, res.stderr[-2000:])
-        assert res.stderr == ""                      # every call returned fmi3OK, nothing logged
-        outs.add(res.stdout)
-    assert len(outs) == 1
-    pitch = float(outs.pop().split()[1])
-    assert 0.0 < abs(pitch) < 0.02                   # a libration started at 0.01 rad, 60 s later
+    assert_twenty_clean_runs(_args(host3, fmu, mode, 60))
 
 
 @pytest.mark.skipif(shutil.which("valgrind") is None,
                     reason="valgrind is not installed (Debian package valgrind): the memcheck run is skipped")
 @pytest.mark.parametrize("mode", ["cs", "me"])
 def test_valgrind_finds_no_invalid_access_and_no_definite_leak_fmi3(host3, mode):
-    cmd = ["valgrind", "--error-exitcode=99", "--leak-check=full", "--errors-for-leak-kinds=definite",
-           "--show-leak-kinds=definite"] + _args(host3, "sfu", mode, 5 if mode == "cs" else 300)
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0, res.stderr[-4000:]
-    assert "ERROR SUMMARY: 0 errors" in res.stderr
-    assert "definitely lost: 0 bytes" in res.stderr or "All heap blocks were freed" in res.stderr
+    assert_valgrind_clean(_args(host3, "sfu", mode, 5 if mode == "cs" else 300))
