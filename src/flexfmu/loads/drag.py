@@ -30,7 +30,7 @@ import numpy as np
 
 from ..config.errors import Collector
 from ..orbit import R_EARTH
-from .envbase import (Accumulator, Context, Facets, PointRequest, Probes, Resolved, member_surface, number,
+from .envbase import (Accumulator, Context, Probes, Resolved, surface_facets, surface_requests, number,
                       surface_problems, unit, vec3)
 
 KIND = "drag"
@@ -72,17 +72,11 @@ class Drag:
         surface_problems(sc, c, self.member, self.area, self.facets, self.position)
 
     def requests(self, sc):
-        reqs = member_surface(sc, self.member, int(self.facets), self.area, self.normal, self.position)[0]
-        return reqs + [PointRequest(self.member, (0.0, 0.0, 0.0)), PointRequest(self.member, tuple(unit(self.normal)))]
+        return surface_requests(sc, self)
 
 
 def resolve(spec: Drag, model, probes: Probes, name: str) -> Resolved:
-    reqs, areas, normal = member_surface(model.spacecraft, spec.member, int(spec.facets), spec.area, spec.normal,
-                                         spec.position)
-    pts = [probes.point(r.member, r.position) for r in reqs]
-    n_B = unit(probes.vector(spec.member, unit(normal)))
-    facets = Facets(np.array([p[0] for p in pts]), np.array([p[1] for p in pts]), areas,
-                    np.tile(n_B, (len(pts), 1)))
+    facets = surface_facets(model, probes, spec)
     par = np.array([spec.drag_coefficient, spec.reference_altitude, spec.scale_height, spec.body_radius])
     return Resolved(KIND, name, facets, par, INPUTS, np.array([spec.density]), spec)
 

@@ -212,6 +212,24 @@ def member_surface(sc, member: str, facets: int, area: Optional[float], normal, 
     return reqs, np.full(facets, A / facets), normal
 
 
+def surface_requests(sc, spec) -> list:
+    """The probe points a flat-surface load (srp, drag: ``member``, ``facets``, ``area``,
+    ``normal``, ``position``) needs: its facet centres, and the member's origin and the
+    tip of its unit normal (to turn the normal into the body frame)."""
+    reqs = member_surface(sc, spec.member, int(spec.facets), spec.area, spec.normal, spec.position)[0]
+    return reqs + [PointRequest(spec.member, (0.0, 0.0, 0.0)), PointRequest(spec.member, tuple(unit(spec.normal)))]
+
+
+def surface_facets(model, probes: "Probes", spec) -> "Facets":
+    """The facets of a flat-surface load: points from the probes, equal areas, the normal
+    in the body frame on every facet."""
+    reqs, areas, normal = member_surface(model.spacecraft, spec.member, int(spec.facets), spec.area, spec.normal,
+                                         spec.position)
+    pts = [probes.point(r.member, r.position) for r in reqs]
+    n_B = unit(probes.vector(spec.member, unit(normal)))
+    return Facets(np.array([p[0] for p in pts]), np.array([p[1] for p in pts]), areas, np.tile(n_B, (len(pts), 1)))
+
+
 def surface_problems(sc, c: Collector, member: str, area, facets, position) -> None:
     """Problems of the surface keys shared by srp and drag."""
     from ..config.model import CENTRAL

@@ -24,8 +24,8 @@ import numpy as np
 
 from ..config.errors import Collector
 from ..orbit import R_EARTH
-from .envbase import (Accumulator, Context, Facets, PointRequest, Probes, Resolved, eclipsed, finite,
-                      member_surface, number, surface_problems, unit, vec3)
+from .envbase import (Accumulator, Context, Probes, Resolved, eclipsed, finite,
+                      surface_facets, surface_requests, number, surface_problems, unit, vec3)
 
 KIND = "srp"
 #: C parameter layout (c/loads/fl_srp.c): pressure, rho_s, rho_d, eclipse flag, shadow radius
@@ -75,17 +75,11 @@ class SolarPressure:
         surface_problems(sc, c, self.member, self.area, self.facets, self.position)
 
     def requests(self, sc):
-        reqs = member_surface(sc, self.member, int(self.facets), self.area, self.normal, self.position)[0]
-        return reqs + [PointRequest(self.member, (0.0, 0.0, 0.0)), PointRequest(self.member, tuple(unit(self.normal)))]
+        return surface_requests(sc, self)
 
 
 def resolve(spec: SolarPressure, model, probes: Probes, name: str) -> Resolved:
-    reqs, areas, normal = member_surface(model.spacecraft, spec.member, int(spec.facets), spec.area, spec.normal,
-                                         spec.position)
-    pts = [probes.point(r.member, r.position) for r in reqs]
-    n_B = unit(probes.vector(spec.member, unit(normal)))
-    facets = Facets(np.array([p[0] for p in pts]), np.array([p[1] for p in pts]), areas,
-                    np.tile(n_B, (len(pts), 1)))
+    facets = surface_facets(model, probes, spec)
     par = np.array([spec.pressure, spec.specular, spec.diffuse, 1.0 if spec.eclipse else 0.0, spec.shadow_radius])
     return Resolved(KIND, name, facets, par, INPUTS, np.array(unit(spec.sun)), spec)
 
