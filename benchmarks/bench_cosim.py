@@ -16,7 +16,10 @@ spacecraft's orbit replaced by the orbit FMU's period).  Reported:
   against a tight reference (simulate at rtol 1e-12), relative to the peak
   |pitch|, so that "equal accuracy" is a measured statement.
 
-Budget (issue 4): co-simulation at most 1.5x simulate's wall time.
+Budget (issue 4): co-simulation at most 1.5x simulate's wall time.  With the native
+FMUs (``--kind native``, the default, as `flexfmu run`; issue 11): B1's master run at most
+0.6 s and co-simulation at most 1.2x simulate's wall time.  ``--kind python``: the
+pythonfmu FMUs (`flexfmu run --python`).
 """
 from __future__ import annotations
 
@@ -45,7 +48,7 @@ def _pitch_csv(path: Path, column: str):
     return np.array([float(r[0]) for r in rows[1:]]), np.array([float(r[i]) for r in rows[1:]])
 
 
-def _case(key: str, fmu_dir: Path, work: Path):
+def _case(key: str, fmu_dir: Path, work: Path, kind: str = "native"):
     from flexfmu.config import load_spacecraft
     from flexfmu.cosim.run import orbit_period_of, run_scenario
     from flexfmu.cosim.scenario import load_scenario
@@ -60,7 +63,7 @@ def _case(key: str, fmu_dir: Path, work: Path):
     interval = sc.record_interval
 
     out = work / key
-    summary = run_scenario(sc, out, fmu_dir=fmu_dir).summary
+    summary = run_scenario(sc, out, fmu_dir=fmu_dir, fmu_kind=kind, plots=False, overwrite=True).summary
     t_co, p_co = _pitch_csv(out / "results.csv", "sc.pitch")
 
     model = build(load_spacecraft(craft, overrides=overrides or None))
@@ -91,26 +94,35 @@ def _process(args: list[str]) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=2, help="runs per figure; the fastest is reported")
+    ap.add_argument("--kind", choices=("native", "python"), default="native",
+                    help="the FMUs co-simulated (flexfmu run --native / --python; default native)")
     a = ap.parse_args()
+    budget = {"native": 1.2, "python": 1.5}[a.kind]
     with tempfile.TemporaryDirectory() as td:
         work = Path(td)
         fmu_dir = ROOT / "fmus"
         for key in CASES:
-            runs = [_case(key, fmu_dir, work) for _ in range(a.repeat)]
+            runs = [_case(key, fmu_dir, work, a.kind) for _ in range(a.repeat)]
             r = runs[0]
             lc = min(x["loop_cosim_s"] for x in runs)
             ls = min(x["loop_simulate_s"] for x in runs)
             sets = [f"--set={k}={v}" for k, v in r["overrides"].items()]
-            pc = min(_process(["run", r["path"], "--no-plots", "--out", str(work / "p")]) for _ in range(a.repeat))
+            pc = min(_process(["run", r["path"], f"--{a.kind}", "--no-plots", "--out", str(work / "p"),
+                               "--overwrite"]) for _ in range(a.repeat))
             ps = min(_process(["simulate", r["craft"], *sets, "--stop-time", repr(r["stop"]),
-                               "--interval", repr(r["interval"]), "--no-plots", "--out", str(work / "s")])
+                               "--interval", repr(r["interval"]), "--no-plots", "--out", str(work / "s"),
+                               "--overwrite"])
                      for _ in range(a.repeat))
-            print(f"{key}: {r['steps']} communication steps; simulate {r['rhs_simulate']} right-hand sides")
-            print(f"  loop wall     co-sim {lc:6.2f} s   simulate {ls:6.2f} s   ratio {lc / ls:4.2f}  (budget 1.5)")
+            print(f"{key} ({a.kind} FMUs): {r['steps']} communication steps; simulate {r['rhs_simulate']} "
+                  "right-hand sides")
+            master_budget = "  (budget 0.6 s)" if a.kind == "native" and key == "B1" else ""
+            print(f"  loop wall     co-sim {lc:6.2f} s{master_budget}   simulate {ls:6.2f} s   ratio {lc / ls:4.2f}  "
+                  f"(budget {budget})")
             print(f"  process wall  co-sim {pc:6.2f} s   simulate {ps:6.2f} s   ratio {pc / ps:4.2f}")
             print(f"  pitch error vs rtol 1e-12 reference, / peak: co-sim {r['err_cosim']:.1e}, "
                   f"simulate {r['err_simulate']:.1e}")
-            print(json.dumps({"case": key, "loop_ratio": round(lc / ls, 3), "process_ratio": round(pc / ps, 3)}))
+            print(json.dumps({"case": key, "kind": a.kind, "loop_cosim_s": lc, "loop_ratio": round(lc / ls, 3),
+                              "process_ratio": round(pc / ps, 3)}))
 
 
 if __name__ == "__main__":

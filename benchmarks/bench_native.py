@@ -10,7 +10,9 @@ t = 300 s) and ``pmc`` (and ``pmc-system``) models, median of 15 repeats:
   which runs when the core is not available), measured in the same run.
 
 One output sample (every output of flexfmu.dynamics.outputs, H and energies
-included): Core.outputs against the reference evaluate_outputs.
+included): ``C loop`` fc_outputs called in a C loop (fc_outputs_repeat: what a
+sample costs inside the integration loop of flexfmu simulate), ``C via Python``
+Core.outputs, and the reference evaluate_outputs.
 
 Budgets (issue 10): sfu <= 2 us, pmc <= 10 us per right-hand side; one output
 sample <= 5 us.
@@ -56,6 +58,17 @@ def _c_loop_us(core: native.Core, calls: int, repeats: int = REPEATS) -> float:
     return statistics.median(runs)
 
 
+def _c_loop_outputs_us(core: native.Core, calls: int, repeats: int = REPEATS) -> float:
+    """Median [us] of one fc_outputs in a C loop, for the call record Core.outputs last set."""
+    lib = core._lib
+    runs = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        lib.fc_outputs_repeat(core._call_addr, core._y_addr, calls)
+        runs.append((time.perf_counter() - t0) / calls * 1e6)
+    return statistics.median(runs)
+
+
 def case(name: str, t: float):
     sc = load_spacecraft(name)
     model = build(sc)
@@ -76,10 +89,11 @@ def case(name: str, t: float):
     c_py = _median_us(lambda: core.derivative(t, x, u, thd, n2), 2000)
     py = _median_us(lambda: derivative(model, t, x, u, thd, n2), 3 if slow else 50)
     out_c = _median_us(lambda: core.outputs(t, x, u, thd, n2), 2000)
+    out_loop = _c_loop_outputs_us(core, 2000)          # the record Core.outputs set: this state and inputs
     out_py = _median_us(lambda: evaluate_outputs(model, t, x, u, thd, n2), 5 if slow else 200)
     npts = model.static.m.size + (model.deploy_points.xi.size if model.deploying else 0)
     return dict(name=name, n=lay.n, points=npts, groups=core.block.groups, c_loop=c_loop, c_py=c_py, eom=py,
-                diff=diff, out_c=out_c, out_py=out_py)
+                diff=diff, out_c=out_c, out_loop=out_loop, out_py=out_py)
 
 
 def main() -> None:
@@ -91,8 +105,9 @@ def main() -> None:
               f"C via Python {r['c_py']:7.2f} us, reference eom {r['eom']:8.1f} us "
               f"(x{r['eom'] / r['c_loop']:.0f} C loop, x{r['eom'] / r['c_py']:.0f} via Python){btxt}; "
               f"max |C - eom| / max |eom| = {r['diff']:.1e}")
-        print(f"    output sample: C via Python {r['out_c']:7.2f} us, reference evaluate_outputs "
-              f"{r['out_py']:9.1f} us (x{r['out_py'] / r['out_c']:.0f}); budget 5 us")
+        print(f"    output sample: C loop {r['out_loop']:7.2f} us, C via Python {r['out_c']:7.2f} us, reference "
+              f"evaluate_outputs {r['out_py']:9.1f} us (x{r['out_py'] / r['out_loop']:.0f} C loop, "
+              f"x{r['out_py'] / r['out_c']:.0f} via Python); budget 5 us")
 
 
 if __name__ == "__main__":

@@ -45,5 +45,6 @@ def test_four_processes_resolve_one_fmu_folder_five_times(tmp_path):
     results = [p.communicate(timeout=300) + (p.returncode,) for p in procs]
     for so, se, rc in results:
         assert rc == 0 and so.startswith("OK"), (rc, so[-2000:], se[-2000:])
-    for t in range(trials):
-        assert sorted(os.listdir(tmp_path / f"fmus{t}")) == [".orbit.fmu.lock", "orbit.fmu"]   # no temporary left
+    for t in range(trials):      # the native orbit FMU (the default kind) in fmus/native/, no temporary left
+        assert sorted(os.listdir(tmp_path / f"fmus{t}")) == ["native"]
+        assert sorted(os.listdir(tmp_path / f"fmus{t}" / "native")) == [".orbit.fmu.lock", "orbit.fmu"]

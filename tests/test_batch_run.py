@@ -186,7 +186,9 @@ def test_failed_members_are_recorded_and_the_others_complete(fmu_dir, tmp_path, 
     assert list(df["verdict"]) == ["completed", "failed", "tumbled", "invalid", "crashed"]
     assert rc == 3                                          # failed + invalid + crashed
     msg = list(df["message"])
-    assert "members[0] (B1).deploy.duration: must be > 0, got -300.0" in msg[1]
+    # the refusal in the words of the native FMU (the default kind) or of the pythonfmu FMU
+    assert ("parameter B1.deploy_duration = -300 s: must be > 0" in msg[1]
+            or "members[0] (B1).deploy.duration: must be > 0, got -300.0" in msg[1]), msg[1]
     assert "tumbled at t = 8 s: |sc.pitch|" in msg[2]
     assert "sc.B1.deploy_duration is a Real parameter: give a number, got 'abc'" in msg[3]
     assert "(set by override sc.B1.deploy_duration='abc')" in msg[3]
@@ -205,7 +207,7 @@ def test_failed_members_are_recorded_and_the_others_complete(fmu_dir, tmp_path, 
 SLOW = f"""\
 scenario = "{B1}"
 [set]
-"experiment.stop_time" = 60.0
+"experiment.stop_time" = 1200.0
 [parameters.grid]
 "sc.pitch0" = {{ start = 0.0, stop = 0.005, num = 6 }}
 [metrics]

@@ -62,13 +62,13 @@ BEAM = {      # a flexible central beam; members on it: a beam, a hinged plate, 
     "options": {"stiffening": True, "gravity": True, "quadrature": 8},
 }
 
-DEPLOY = {    # a rigid hub with a deploying plate
+DEPLOY = {    # a rigid hub with a deploying plate, stowed 0.5 m from its root (at most 8.5 m deploy)
     "name": "walk_deploy",
     "central": {"mass": 600.0, "inertia": [300.0, 250.0, 280.0, 0.0, 0.0, 0.0]},
     "members": [{"name": "D", "type": "plate", "length": 9.0, "mass_per_length": 2.0, "position": [0.0, 1.0, 0.0],
-                 "axis": [0.0, 1.0, 0.0], "normal": [0.0, 0.0, 1.0], "width": 1.0, "EI_z": 2e3,
-                 "modes": {"z": 1}, "rigid_below": 1.0,
-                 "deploy": {"from": 3.0, "to": 9.0, "duration": 200.0, "start": 10.0, "acceleration": 0.002,
+                 "stowage": [0.0, 0.5, 0.0], "axis": [0.0, 1.0, 0.0], "normal": [0.0, 0.0, 1.0], "width": 1.0,
+                 "EI_z": 2e3, "modes": {"z": 1}, "rigid_below": 1.0,
+                 "deploy": {"from": 3.0, "to": 8.5, "duration": 200.0, "start": 10.0, "acceleration": 0.002,
                             "enabled": True}}],
     "orbit": {"altitude": 500e3},
 }
@@ -120,6 +120,7 @@ CASES = {
     "top.loads": ("delegated", None, None),
     "top.environment": ("delegated", None, None),
     "top.actuators": ("delegated", None, None),
+    "top.control": ("delegated", None, None),      # flexfmu.control reads it: tests/catalogue/test_control_files.py
     # central body and beam
     "central.mass": ("model", BEAM, _edit((("central", "mass"), 510.0))),
     "central.inertia": ("model", BEAM, _edit((("central", "inertia"), [100.0, 121.0, 80.0, 1.0, 0.5, 0.2]))),
@@ -159,7 +160,10 @@ CASES = {
     "member.damping_ratio": ("model", BEAM, _edit((M0 + ("damping_ratio",), 0.02))),
     "member.boundary": ("check", BEAM, _edit((M0 + ("boundary",), "free")), "boundary"),
     "member.joint": ("model", BEAM, _edit((M2 + ("joint",), DELETE))),
-    "member.deploy": ("model", DEPLOY, _edit((M0 + ("deploy",), DELETE), (M0 + ("length",), 3.0))),
+    "member.deploy": ("model", DEPLOY, _edit((M0 + ("deploy",), DELETE), (M0 + ("stowage",), DELETE),
+                                             (M0 + ("length",), 3.0))),
+    # the same channel length 0.5 m, another stowage point: only the stack's place changes
+    "member.stowage": ("model", DEPLOY, _edit((M0 + ("stowage",), [0.3, 0.6, 0.0]))),
     "member.rigid_below": ("check", BEAM, _edit((M0 + ("rigid_below",), 9.0)), "rigid_below"),
     "member.initial_modes": ("model", BEAM, _edit((M1 + ("initial_modes",), [0.002, 0.002]))),
     "member.initial_tip": ("model", BEAM, _edit((M0 + ("initial_tip",), [0.02, 0.0]))),

@@ -213,20 +213,25 @@ def test_cli_bad_loads_file_exits_2_naming_it(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("builder", ["pythonfmu", "native"])
-def test_fmu_builders_refuse_time_table_loads_rather_than_drop_them(tmp_path, builder):
-    """An FMU takes torques and forces as inputs; a [[loads]] table would be lost in it, so
-    both builders refuse it, naming the file and the table, and write nothing."""
-    from flexfmu.config import ConfigError
+def test_fmu_builders_apply_time_table_loads(tmp_path, builder):
+    """A [[loads]] table is not dropped by an FMU: both kinds add it to their torque input, so
+    the pulse of 0.5 N m about x over [1, 3) s (between communication points of 0.4 s it is
+    cut at its breaks) raises H_x by its angular impulse, exactly as in simulate."""
+    from fmpy import simulate_fmu
+
+    from flexfmu import native
     from flexfmu.fmi import build as fmi_build
     from flexfmu.fmi import native_build
 
+    if not native.available():
+        pytest.skip("the compiled core is not available")
     p = tmp_path / "rigid.toml"
     p.write_text(RIGID_TOML)
-    with pytest.raises(ConfigError) as err:
-        if builder == "pythonfmu":
-            fmi_build.build_spacecraft_fmu(p, tmp_path / "out")
-        else:
-            native_build.build_native_fmu(p, tmp_path / "out")
-    text = str(err.value)
-    assert str(p) in text and "loads[0]" in text and "not in FMUs yet" in text and "(1)" in text
-    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+    if builder == "pythonfmu":
+        fmu = fmi_build.build_spacecraft_fmu(p, tmp_path / "out")
+    else:
+        fmu = native_build.build_native_fmu(p, tmp_path / "out")
+    r = simulate_fmu(str(fmu), stop_time=4.0, output_interval=0.4, output=["H_x"])
+    t = r["time"]
+    assert np.any((t > 1.0) & (t < 3.0)) and not np.any(np.isin(t, [1.0, 3.0]))   # the breaks fall inside steps
+    np.testing.assert_allclose(r["H_x"] - r["H_x"][0], 0.5 * np.clip(t - 1.0, 0.0, 2.0), rtol=0, atol=1e-10)

@@ -115,9 +115,12 @@ def test_tip_normalised_cantilever_mode_has_a_quarter_of_the_mass():
 def test_table2_inertia_reproduces_table2_at_both_lengths():
     t2 = F.SfuInertia("table2")
     I = t2.body(3.0, 3.0)
-    mu, r = 57.0 / 9.7, 2.0
+    # flexfmu's sfu geometry: roots at l_c / 2 = 2.45 m, stowed stacks at s = 2.0 m; the channels
+    # between them are part of B_c's tabulated "after" inertia at both lengths
+    mu, r, s = 57.0 / 9.7, 2.45, 2.0
+    assert (t2.r_root, t2.r_stow) == (r, s)
     # B_c + stowed stack at 3 m is Table 2's "before" body (7839.2, 4410, 6079.2) to its 78.74/78.8 kg
-    stowed = 7524.0 + 2 * mu * 6.7 * r * r
+    stowed = 7524.0 + 2 * mu * 6.7 * s * s
     assert stowed == pytest.approx(7839.2, rel=1e-4)
     pedal3 = 68.7 * (mu * 3 / 17.6) + 2 * r * mu * 9 / 2 + r * r * mu * 3
     assert I[0] == pytest.approx(stowed + 2 * pedal3, rel=1e-9)
@@ -127,6 +130,28 @@ def test_table2_inertia_reproduces_table2_at_both_lengths():
     # symmetric: no centre-of-mass shift; one pedal out shifts it and lowers I_xx about it
     one = t2.body(3.0, 9.7)
     assert one[0] < 0.5 * (I[0] + I9[0])
+
+
+def test_uniform_inertia_is_flexfmus_sfu_and_swaps_the_channels():
+    """The "uniform" body equals flexfmu's model of sfu (J at p = 0 before and after the
+    deployment); another stowage radius swaps the default channels for its own rod."""
+    import numpy as np
+
+    from flexfmu.config import load_spacecraft
+    from flexfmu.dynamics.eom import kinematics, mass_terms
+    from flexfmu.dynamics.structure import build
+
+    model = build(load_spacecraft("sfu"))
+    z = np.zeros(2)
+    u = F.SfuInertia("uniform")
+    for t, l in ((0.0, 3.0), (601.0, 9.7)):
+        J = mass_terms(model, kinematics(model, t, z, z)).J
+        np.testing.assert_allclose(u.body(l, l), np.diag(J), rtol=1e-12)
+    mu = 57.0 / 9.7
+    a = F.SfuInertia("table2", r_root=2.45, r_stow=1.0).body(9.7, 9.7)
+    b = F.SfuInertia("table2").body(9.7, 9.7)
+    rod = lambda lo: mu * (2.45 - lo) * (lo * lo + lo * 2.45 + 2.45 ** 2) / 3
+    assert a[0] - b[0] == pytest.approx(2 * (rod(1.0) - rod(2.0)), rel=1e-12)
 
 
 def test_pitch_axes_out_of_plane_leaves_the_pitch_inertia_unchanged_by_a_deployment():

@@ -121,9 +121,10 @@ def _check_attitude_hold(path, fmu_dir, tmp_path):
     z = np.zeros(model.layout.n)
     J = mass_terms(model, kinematics(model, 0.0, z, z, lengths_at(model, 0.0))).J
     n2 = craft.orbit.to_orbit().n ** 2
+    from flexfmu.cosim.run import resolve_fmu
     from flexfmu.cosim.units import FMUUnit
 
-    kp = FMUUnit("c", str(fmu_dir / "controller.fmu")).variables["kp_x"].start
+    kp = FMUUnit("c", str(resolve_fmu("controller", path.parent, fmu_dir))).variables["kp_x"].start   # the run's
     tau = spec["sc"].parameters["torque_dist_x"]
     want = tau / (kp + 3 * n2 * (J[2, 2] - J[1, 1]))
     assert d["sc.pitch"][-1] == pytest.approx(want, rel=1e-2)

@@ -85,8 +85,8 @@ def main() -> None:
               "the orbit normal (A4) stays within 1 ug/m. The monolithic `flexfmu simulate pmc --set "
               "Bc.tip_y=0.01` gives the same peaks (0.00394 deg pitch, 3.50 ug/m, 28.1 ug for A1).",
               "* SFU in-plane: deploying the pedals raises the inertia about the orbit normal; angular "
-              "momentum exchange swings pitch to about -18 deg (about -12 deg with one pedal), retrieval "
-              "to +40 to +48 deg (faster retrieval, larger swing). Within 0.5 orbit none tumbles. The "
+              "momentum exchange swings pitch to about -19 deg (about -13 deg with one pedal), retrieval "
+              "to +43 to +53 deg (faster retrieval, larger swing). Within 0.5 orbit none tumbles. The "
               "Coriolis force of the moving pedal bends it by tens of micrometres. The tip histories are "
               "sampled every 1 s: the deployed pedals' 0.19 Hz vibration is resolved, the stowed (3 m) "
               "pedals' 1.93 Hz is not: after a retrieval it aliases into the slow beat of the tip plots, "
@@ -100,8 +100,8 @@ def main() -> None:
               "at 1.25e-3 1/s, the largest real eigenvalue of its linear model (pitch is a saddle: the "
               "inertia about the local vertical exceeds that about the local horizontal); roll and yaw "
               "grow too (an unstable complex pair).",
-              "* With the PD attitude controller on (X3) the deployment's pitch swing is 0.015 deg instead "
-              "of 18 deg; X2 holds attitude against a 0.01 N m disturbance.", ""]
+              "* With the PD attitude controller on (X3) the deployment's pitch swing is 0.016 deg instead "
+              "of 19 deg; X2 holds attitude against a 0.01 N m disturbance.", ""]
     lines += ["## Plots", ""]
     for scen in sorted((ROOT / "scenarios").glob("*.toml")):
         lines.append(f"### {scen.stem}")

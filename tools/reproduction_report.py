@@ -68,6 +68,7 @@ class Settings:
     fast: bool = False
     fmus: Optional[Path] = None
     roots_m: tuple = (1.0, 2.0, 2.45)
+    stowage_m: tuple = (1.0, 2.0)        # stack radii swept with the roots at B_c's faces (2.45 m)
 
     @property
     def errors_deg(self):
@@ -655,8 +656,8 @@ class SfuHistory:
                              breaks=(self.duration,))
 
 
-def sfu_history(ctx_s: Settings, model: str, pedals=(True, True), retrieve=False, duration=600.0, r_root=2.0,
-                r_stow=None, orientation="in-plane", stop=PERIOD_SFU / 2) -> SfuHistory:
+def sfu_history(ctx_s: Settings, model: str, pedals=(True, True), retrieve=False, duration=600.0,
+                r_root=F.SFU_ROOT, r_stow=F.SFU_STOW, orientation="in-plane", stop=PERIOD_SFU / 2) -> SfuHistory:
     """The inertia history of the SFU [s, kg m^2] for a deployment (or retrieval) of the pedals in
     ``pedals`` over ``duration`` [s]; a pedal that does not move stays stowed (3 m) for a deployment
     and deployed (9.7 m) for a retrieval."""
@@ -717,7 +718,7 @@ def explain_momentum(ctx: Ctx) -> dict:
     # sensitivity to the root radius and the stowage radius (Table 2 pedal inertia)
     sens = []
     for r_root in s.roots_m:
-        for r_stow in sorted({0.0, r_root, 2.45}):
+        for r_stow in sorted({0.0, r_root, F.SFU_STOW, F.SFU_ROOT}):
             d = deployment_bounds(sfu_history(s, "table2", r_root=r_root, r_stow=r_stow, stop=PERIOD_SFU / 2))
             sens.append(dict(r_root=r_root, r_stow=r_stow, b=d["b"], cap=d["cap"], rigid=d["rigid_min"]))
     out["sens"] = sens
@@ -725,21 +726,30 @@ def explain_momentum(ctx: Ctx) -> dict:
     from scipy.optimize import brentq
 
     def cap_minus(r):
-        d = deployment_bounds(sfu_history(s, "table2", r_root=r, stop=700.0), rigid=False)
+        d = deployment_bounds(sfu_history(s, "table2", r_root=r, r_stow=r, stop=700.0), rigid=False)
         return min(d["cap"], 2.0) - math.radians(63.0)
 
     lo, hi = cap_minus(0.0), cap_minus(60.0)
     out["r_for_63"] = (0.0 if lo >= 0 else brentq(cap_minus, 0.0, 60.0, xtol=1e-3) if hi > 0 else math.inf)
-    # flexfmu runs with the pedal roots moved (monolithic: a geometry change)
+    # flexfmu runs with the pedal roots and the stowed stacks moved (monolithic: a geometry change):
+    # the stack at the root (r, r) for each root radius, and the stack at each stowage radius with the
+    # roots at B_c's faces; the pedal keeps mu = 57/9.7 and 9.7 m that deploy, so its material is
+    # 9.7 m + the channel d = |r - s| (B_c stays sfu's, which excludes the default 0.45 m channels)
     runs = []
-    for r in s.roots_m:
-        ov = {"B1.position": [0.0, r, 0.0], "B2.position": [0.0, -r, 0.0]}
+    pairs = [(r, r) for r in s.roots_m] + [(F.SFU_ROOT, rs) for rs in s.stowage_m if rs != F.SFU_ROOT]
+    for r, rs in pairs:
+        d = abs(r - rs)
+        ov = {}
+        for b, sg in (("B1", 1.0), ("B2", -1.0)):
+            ov.update({f"{b}.position": [0.0, sg * r, 0.0], f"{b}.stowage": [0.0, sg * rs, 0.0],
+                       f"{b}.length": round(9.7 + d, 12), f"{b}.mass_per_length": 57.0 / 9.7})
         stop_t = s.b_stop or PERIOD_SFU / 2
-        b1 = ctx.runner.monolithic("sfu", ov, stop_t, label=f"B1, roots at {r} m")
+        b1 = ctx.runner.monolithic("sfu", ov, stop_t, label=f"B1, roots at {r} m, stacks at {rs} m")
         ov7 = dict(ov, **{"B1.deploy.from": 9.7, "B1.deploy.to": 3.0, "B1.deploy.duration": 300.0,
                           "B2.deploy.from": 9.7, "B2.deploy.to": 3.0, "B2.deploy.duration": 300.0})
-        b7 = ctx.runner.monolithic("sfu", ov7, stop_t, label=f"B7 5 min, roots at {r} m")
-        runs.append(dict(r=r, b1_min=b1.min("pitch"), b7_max=b7.max("pitch")))
+        b7 = ctx.runner.monolithic("sfu", ov7, stop_t, label=f"B7 5 min, roots at {r} m, stacks at {rs} m")
+        runs.append(dict(r=r, r_stow=rs, dm=2 * (57.0 / 9.7) * (d - (F.SFU_ROOT - F.SFU_STOW)),
+                         b1_min=b1.min("pitch"), b7_max=b7.max("pitch")))
     out["root_runs"] = runs
     out["stowage_option"] = stowage_available()
     return out
@@ -793,7 +803,7 @@ def explain_symmetry(ctx: Ctx) -> dict:
     return out
 
 
-SFU_INERTIA_LINE = "inertia = [7524.0, 4410.0, 5764.0, 0.0, 0.0, 0.0]"
+SFU_INERTIA_RE = r"(?m)^inertia = \[([^\]]*)\]"       # [central] inertia of sfu.toml (the first one)
 
 
 def axes_sensitivity() -> dict:
@@ -804,12 +814,21 @@ def axes_sensitivity() -> dict:
     from flexfmu.dynamics.linear import linearize
     from flexfmu.dynamics.structure import build
 
+    import re
+
     path = ROOT / "src" / "flexfmu" / "data" / "sfu.toml"
     text = path.read_text()
-    if SFU_INERTIA_LINE not in text:
-        raise RuntimeError(f"{path}: no line {SFU_INERTIA_LINE!r} (the axes sensitivity swaps its x and z)")
-    readings = {"x (flexfmu)": text, "z": text.replace(SFU_INERTIA_LINE,
-                                                       "inertia = [5764.0, 4410.0, 7524.0, 0.0, 0.0, 0.0]")}
+    m = re.search(SFU_INERTIA_RE, text)
+    if m is None:
+        raise RuntimeError(f"{path}: no [central] line 'inertia = [...]' (the axes sensitivity swaps its x and z)")
+    # the file's B_c is Table 2's after-deployment body less the pedals' channels (docs/configurations.md):
+    # swap Table 2's x and z and take the same channels out again
+    file_I = [float(v) for v in m.group(1).split(",")]
+    t2 = F.TABLE2["Ic_after"]
+    ch = [t2[i] - file_I[i] for i in range(3)]
+    swapped = [t2[2] - ch[0], t2[1] - ch[1], t2[0] - ch[2]] + file_I[3:]
+    readings = {"x (flexfmu)": text,
+                "z": text[:m.start()] + f"inertia = [{', '.join(repr(v) for v in swapped)}]" + text[m.end():]}
     deployed = {"B1.deploy.from": 9.7, "B1.deploy.enabled": False, "B2.deploy.from": 9.7, "B2.deploy.enabled": False}
     out = {}
     for reading, t in readings.items():
@@ -1155,15 +1174,15 @@ def explanation_text(key: str, ctx: Ctx, E: dict, extra: dict) -> list[str]:
         L.append("")
         L.append((f"- The cap reaches 63° only with the roots at r = {m['r_for_63']:.1f} m" if math.isfinite(m["r_for_63"])
                   else "- No root radius from 0 to 60 m (root and stowed stack together) lifts the cap to 63°")
-                 + " (the body is 4.9 m long; r = 2.0 m is derived from Table 2's inertia drop).")
-        L.append("- flexfmu runs with the roots moved (`B1.position`, `B2.position` overrides, monolithic "
-                 "`flexfmu.simulate`; in these runs the stowed stack sits at the root and moves with it; the "
-                 "stowage radius alone is varied only in the formula table above"
-                 + ("; the physics issue's `stowage` option is now in the schema but this script does not sweep "
-                    "it yet" if m["stowage_option"] else "; the physics issue's `stowage` option is not in this "
-                    "tree yet") + "): "
-                 + "; ".join(f"r = {x['r']:g} m: B1 min {d(x['b1_min'])}, B7 5 min max {d(x['b7_max'])}"
-                             for x in m["root_runs"]) + ".")
+                 + " (the body is 4.9 m long; flexfmu's sfu has its roots at l_c / 2 = 2.45 m and the stowed "
+                 "stacks at r_s = 2.0 m, derived from Table 2's inertia drop).")
+        if not m["stowage_option"]:
+            raise RuntimeError("the spacecraft schema has no `stowage` key: the root / stowage runs need it")
+        L.append("- flexfmu runs with the roots and the stowed stacks moved (`B*.position`, `B*.stowage` overrides, "
+                 "the pedal's `length` 9.7 m + its channel d = |r − r_s| at μ = 57/9.7, monolithic `flexfmu.simulate`; "
+                 "B_c stays sfu's, so the total mass differs from 4000 kg by 2 μ (d − 0.45 m)): "
+                 + "; ".join(f"r = {x['r']:g} m, r_s = {x['r_stow']:g} m ({x['dm']:+.1f} kg): B1 min "
+                             f"{d(x['b1_min'])}, B7 5 min max {d(x['b7_max'])}" for x in m["root_runs"]) + ".")
     elif key == "symmetry":
         m = E["symmetry"]
         L.append(f"- Out-of-plane the pedals extend along the orbit normal. Pitch inertia change over the "

@@ -69,6 +69,29 @@ def _simulate_loads(args, sc, model) -> tuple:
     return loads
 
 
+def _simulate_control(args, sc, model, engine: str) -> tuple:
+    """(ControlSpec, Controller) of the spacecraft's [control] table and --control /
+    --sample-period, (None, None) without a controller; the closed loop needs the core."""
+    from .closed_loop import control_for_run
+    from .control import Controller
+
+    spec = control_for_run(getattr(sc, "control", None), args.control, args.sample_period, str(args.spacecraft))
+    if spec is None:
+        return None, None
+    if engine != "c":
+        raise ValueError(f"a controller ([control] or --control) runs in the compiled core (flexfmu.closed_loop): "
+                         f"--method DOP853 with --engine auto or c, got --method {args.method} --engine {args.engine}")
+    return spec, Controller.of(model, spec.law(model), sc.orbit.to_orbit())
+
+
+def _write_control_csv(path: Path, run) -> None:
+    """control.csv: each sample instant [s] and the torque held from it [N.m]."""
+    import numpy as np
+
+    np.savetxt(path, np.column_stack([run.sample_t, run.torque]), delimiter=",", fmt="%.17g", comments="",
+               header="time,torque_x,torque_y,torque_z")
+
+
 def cmd_simulate(args) -> int:
     from .config import load_spacecraft
     from .dynamics.outputs import output_specs
@@ -88,6 +111,7 @@ def cmd_simulate(args) -> int:
     model = build(sc)
     orbit = sc.orbit.to_orbit()
     loads = _simulate_loads(args, sc, model)
+    spec, ctl = _simulate_control(args, sc, model, engine)
     names = [s.name for s in output_specs(model)]
     progress = Progress(stop)
     with prepare_output(args.out, kind="simulate", overwrite=args.overwrite) as out:
@@ -98,14 +122,26 @@ def cmd_simulate(args) -> int:
             "atol": args.atol, "loads": [ld.target for ld in loads], "orbit_period_s": orbit.period,
             "files": ["results.csv", "simulate.json"] + ([file_name(fmt)] if fmt else []),
         }
+        if spec is not None:
+            from .closed_loop import control_summary
+
+            summary["control"] = control_summary(spec, ctl)
+            summary["files"].append("control.csv")
         _write_json(json_path, summary)
         res = None
         try:
             with CsvWriter(csv_path, names) as writer, SigintFlag() as stop_flag:
-                res = simulate(model, orbit, stop, output_interval=dt, rtol=args.rtol, atol=args.atol,
-                               method=method, engine=engine, progress=progress, sink=writer.write, loads=loads,
-                               should_stop=stop_flag,
-                               warn=lambda text: progress.message(f"flexfmu: warning: {text}"))
+                kw = dict(output_interval=dt, rtol=args.rtol, atol=args.atol, progress=progress, sink=writer.write,
+                          loads=loads, should_stop=stop_flag,
+                          warn=lambda text: progress.message(f"flexfmu: warning: {text}"))
+                if spec is None:
+                    res = simulate(model, orbit, stop, method=method, engine=engine, **kw)
+                else:                            # the closed loop, held torque per sample (flexfmu.closed_loop)
+                    from .closed_loop import simulate_controlled
+
+                    run = simulate_controlled(model, orbit, stop, ctl, spec.clock(), ref=spec.ref, **kw)
+                    res = run.result
+                    _write_control_csv(out.record("control.csv"), run)
             if fmt:                              # --format: from the recorded arrays, beside results.csv
                 write_results(table_of_simulation(res, output_specs(model), {"source": sc.name, "kind": "simulate",
                               "verdict": res.verdict}), out.path, fmt, declare=out.record)
@@ -272,16 +308,21 @@ def cmd_run(args) -> int:
                       stop_time=args.stop_time, plots=not args.no_plots, overwrite=args.overwrite,
                       results_format=fmt)
     else:
+        from .cosim.run import fmu_folder
+        from .fmi.build import fmu_kind_of
+
         sc = load_scenario(args.scenario, overrides=_overrides(args.set))
         progress = Progress(_run_stop_time(sc, args.stop_time))
-        before = _fmu_files(args.fmus)
-        _say_missing_fmus(sc, args.fmus, args.rebuild)
+        kind = fmu_kind_of(args.fmu_kind)          # native unless --python (or no C compiler: said)
+        folder = fmu_folder(args.fmus, kind)
+        before = _fmu_files(folder)
+        _say_missing_fmus(sc, folder, args.rebuild)
         res = run_scenario(sc, args.out, fmu_dir=args.fmus, progress=progress, rebuild=args.rebuild,
                            stop_time=args.stop_time, plots=not args.no_plots, overwrite=args.overwrite,
-                           results_format=fmt)
-        built = sorted(n for n, m in _fmu_files(args.fmus).items() if before.get(n) != m)
+                           results_format=fmt, fmu_kind=kind)
+        built = sorted(n for n, m in _fmu_files(folder).items() if before.get(n) != m)
         if built:
-            res.summary.setdefault("notes", []).append(f"built {', '.join(built)} into {args.fmus}")
+            res.summary.setdefault("notes", []).append(f"built {', '.join(built)} into {folder}")
     progress.finish()
     for w in res.summary.get("warnings", []) + ([res.summary["plot_error"]] if res.summary.get("plot_error") else []):
         print(f"flexfmu: warning: {w}", file=sys.stderr)
@@ -314,7 +355,7 @@ def _say_missing_fmus(sc, folder, rebuild: bool) -> None:
     from .config import builtin_names
 
     names = set(builtin_names()) | {"orbit", "controller"}
-    wanted = sorted({f"{f.fmu}.fmu" for f in sc.fmus if f.fmu in names})
+    wanted = sorted({f"{f.fmu.replace('-', '_')}.fmu" for f in sc.fmus if f.fmu in names and not f.overrides})
     missing = wanted if rebuild else [n for n in wanted if not (Path(folder) / n).is_file()]
     if missing:
         why = "--rebuild" if rebuild else "missing"
@@ -371,6 +412,11 @@ def make_parser() -> argparse.ArgumentParser:
     sp.add_argument("--no-plots", action="store_true",
                     help="write results.csv and simulate.json only: no libration.png, tips.png, modes.png, "
                          "report.html (benchmarks, batches)")
+    sp.add_argument("--control", choices=("pd", "lqr", "off"), default=None,
+                    help="close the loop with a PD or LQR attitude controller (the [control] table's values, else "
+                         "flexfmu.control's defaults; writes control.csv), or off: ignore the [control] table")
+    sp.add_argument("--sample-period", type=float, default=None, metavar="SECONDS",
+                    help="the controller's sample period (torque held between samples); overrides [control]")
     sp.set_defaults(func=cmd_simulate)
 
     dp = sub.add_parser("describe", help="coordinates and outputs of a spacecraft")
@@ -398,6 +444,11 @@ def make_parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", default="out", metavar="DIR")
     rp.add_argument("--fmus", default="fmus", metavar="DIR", help="where FMUs are found and missing ones built")
     rp.add_argument("--rebuild", action="store_true", help="rebuild the built-in FMUs first")
+    kp = rp.add_mutually_exclusive_group()
+    kp.add_argument("--native", dest="fmu_kind", action="store_const", const="native", default=None,
+                    help="run the native FMUs (compiled C, in DIR/native/; the default when a C compiler is present)")
+    kp.add_argument("--python", dest="fmu_kind", action="store_const", const="python",
+                    help="run the pythonfmu FMUs instead (in DIR)")
     rp.add_argument("--stop-time", type=float, default=None, metavar="SECONDS", help="override (shortened runs)")
     rp.add_argument("--no-plots", action="store_true", help="write results.csv and summary.json only (batches)")
     rp.add_argument("--overwrite", action="store_true",

@@ -31,7 +31,7 @@ import numpy as np
 
 from . import native
 from .dynamics.eom import Inputs
-from .dynamics.outputs import output_specs
+from .dynamics import outputs as _outputs
 from .dynamics.structure import SystemModel
 from .orbit import KeplerOrbit
 from .simulate import (MIN_RTOL, SimulationResult, absolute_tolerances, check_solver, check_times, initial_state,
@@ -132,11 +132,12 @@ class Propagator:
         self.rtol = float(rtol)
         self.atol = absolute_tolerances(model, float(atol))
         self.size = self.core.size
-        self.names = [s.name for s in output_specs(model)]
-        self.units = [s.unit for s in output_specs(model)]
+        specs = _outputs.core_output_specs(model)        # the core computes the built-in groups
+        self.names = [s.name for s in specs]
+        self.units = [s.unit for s in specs]
         self.n_outputs = self.core.n_outputs
         if len(self.names) != self.n_outputs:
-            raise ValueError(f"Propagator: the core has {self.n_outputs} outputs, output_specs {len(self.names)}")
+            raise ValueError(f"Propagator: the core has {self.n_outputs} outputs, core_output_specs {len(self.names)}")
         err = ctypes.create_string_buffer(512)
         handle = self._lib.fp_create(ctypes.addressof(self.core._m), self.rtol, self.atol.ctypes.data,
                                      self.atol.size, err, 512)
@@ -420,6 +421,7 @@ def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
         note(hint)
     Y = np.empty((t_out.size, prop.n_outputs))
     X = np.empty((t_out.size, prop.size))
+    extra = _Extra(model, orbit, u, sched)           # output groups added from outside (flexfmu.dynamics.outputs)
     load_breaks = set(sched.breaks(stop_time)) if sched is not None else set()
     env = _environment(prop, orbit)                  # [[environment]] / [[actuators]] of the spacecraft
     if env is not None:
@@ -447,7 +449,8 @@ def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
             n_rhs += r.stats.nfev + r.stats.output_evals
             failures += r.stats.rhs_failures
             if sink is not None and r.samples.shape[0]:
-                sink(t_out[done:done + r.samples.shape[0]], r.samples)
+                ts = t_out[done:done + r.samples.shape[0]]
+                sink(ts, extra.rows(ts, r.samples, r.states))
             done += r.samples.shape[0]
             t_reached = r.t
             x = r.x
@@ -470,8 +473,34 @@ def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
              f"t = {t_reached:.6g} s" + (f", the last sample is at t = {t_out[done - 1]:.6g} s" if done else ""))
     if status == 0 and warnings_:
         message = f"completed with {len(warnings_)} warning{'s' if len(warnings_) > 1 else ''}"
-    return SimulationResult(t_out[:done].copy(), Y[:done], prop.names, prop.units, X[:done], status, message,
-                            _time.perf_counter() - wall0, n_rhs, warnings_, t_reached, t_out.size)
+    wall = _time.perf_counter() - wall0
+    return SimulationResult(t_out[:done].copy(), extra.rows(t_out[:done], Y[:done], X[:done]), prop.names + extra.names,
+                            prop.units + extra.units, X[:done], status, message, wall, n_rhs, warnings_, t_reached,
+                            t_out.size)
+
+
+class _Extra:
+    """The output groups added by :func:`flexfmu.dynamics.outputs.register_group`, evaluated in
+    Python from the sampled states after the core's outputs (nothing to do without them)."""
+
+    def __init__(self, model: SystemModel, orbit: KeplerOrbit, u: Inputs, sched):
+        self.model, self.orbit, self.u, self.sched = model, orbit, u, sched
+        self.groups = _outputs.extra_groups()
+        specs = [s for g in self.groups for s in g.specs(model)]
+        self.names = [s.name for s in specs]
+        self.units = [s.unit for s in specs]
+
+    def rows(self, t: np.ndarray, y: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """``y`` (the core's outputs at times t) with the added groups' columns appended."""
+        if not self.groups:
+            return y
+        cols = np.empty((t.size, len(self.names)))
+        for i, ti in enumerate(t):
+            _, thd, _, _, n2 = self.orbit.state_scalar(float(ti))
+            u = self.u if self.sched is None else self.sched.inputs_at(float(ti))
+            sample = _outputs.Sample(self.model, float(ti), x[i], thd, u, n2)
+            cols[i] = _outputs.evaluate_groups(self.model, sample, self.groups)
+        return np.hstack([y, cols])
 
 
 def _environment(prop: Propagator, orbit: KeplerOrbit):

@@ -364,7 +364,6 @@ def stiffness_warning(model: SystemModel, orbit: KeplerOrbit, stop_time: float, 
         return None
     w2, V, M = m0
     names = [c.name for c in lay.coordinates]
-    kinds = {c.name: c.kind for c in lay.coordinates}
     bound, stages = EXPLICIT.get(method, (None, 12))
     cost = [rhs_cost]
 
@@ -385,7 +384,7 @@ def stiffness_warning(model: SystemModel, orbit: KeplerOrbit, stop_time: float, 
         amp = math.hypot(q[i], qd[i] / w) * float(np.abs(V[:, i]).max())      # [m] or [rad]
         if amp > EXCITED * 100 * atol:
             coords = _dominant(V, M, i, names)
-            unit = "rad" if kinds[coords[0]] in ("hinge", "torsion") else "m"
+            unit = lay.coordinates[lay.index(coords[0])].unit
             who = ", ".join(dict.fromkeys(c.member for c in lay.coordinates if c.name in coords))
             return (f"expensive: a mode of {_where(coords, model)} at {w / (2 * math.pi):.3g} Hz is excited at "
                     f"t = 0 (amplitude {amp:.2g} {unit}): every method must resolve it, at least {steps:.2g} "

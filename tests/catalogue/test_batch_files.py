@@ -55,8 +55,8 @@ def _batch(body: str, scenario_line: str = 'scenario = "s.toml"\n') -> str:
 # (id, batch text, key of the problem, fragment of its message)
 FILE_CASES = [
     # --- the file and its top level
-    ("toml-syntax", _batch("[parameters\n"), "", "TOML syntax error"),
-    ("unknown-top-key", _batch("sweep = 1\n" + OK_GRID), "sweep", "unknown key; allowed: name, description"),
+    ("toml-syntax", _batch("[parameters\n"), "line 2", "TOML syntax error"),
+    ("unknown-top-key", _batch("sweep = 1\n" + OK_GRID), "sweep", "unknown key 'sweep'; allowed keys: name, description"),
     ("scenario-missing", OK_GRID, "scenario", "is required: the path of the base scenario"),
     ("scenario-not-a-string", _batch(OK_GRID, "scenario = 5\n"), "scenario", "must be a path (string), got 5"),
     ("scenario-no-file", _batch(OK_GRID, 'scenario = "nope.toml"\n'), "scenario", "no scenario file"),
@@ -100,7 +100,7 @@ FILE_CASES = [
     ("range-num-zero", _batch('[parameters.grid]\n"sc.pitch0" = {start = 0.0, stop = 1.0, num = 0}\n'),
      'parameters.grid."sc.pitch0".num', "must be an integer >= 1, got 0"),
     ("range-unknown-key", _batch('[parameters.grid]\n"sc.pitch0" = {start = 0.0, stop = 1.0, num = 2, count = 3}\n'),
-     'parameters.grid."sc.pitch0".count', "unknown key; a range has start, stop, step, num"),
+     'parameters.grid."sc.pitch0".count', "unknown key 'count' in a range; allowed keys: start, stop, step, num"),
     ("range-text-start", _batch('[parameters.grid]\n"sc.pitch0" = {start = "a", stop = 1.0, num = 2}\n'),
      'parameters.grid."sc.pitch0".start', "must be a finite number, got 'a'"),
     ("range-too-fine", _batch('[parameters.grid]\n"sc.pitch0" = {start = 0.0, stop = 1.0, step = 1e-9}\n'),
@@ -147,7 +147,7 @@ FILE_CASES = [
      'parameters.random."sc.pitch0".high', "must be > low = 0.2"),
     ("random-unknown-dist-key", _batch('[parameters.random]\nseed = 1\ncount = 2\n'
                                        '"sc.pitch0" = {dist = "uniform", low = 0.0, high = 1.0, mean = 0.5}\n'),
-     'parameters.random."sc.pitch0".mean', "unknown key for a uniform distribution; it has low, high"),
+     'parameters.random."sc.pitch0".mean', "unknown key 'mean' for a uniform distribution; allowed keys: dist, low, high"),
     ("random-text-bound", _batch('[parameters.random]\nseed = 1\ncount = 2\n'
                                  '"sc.pitch0" = {dist = "uniform", low = "0", high = 1.0}\n'),
      'parameters.random."sc.pitch0".low', "must be a finite number, got '0'"),
@@ -159,7 +159,7 @@ FILE_CASES = [
      "has no distributions"),
     ("random-plain-key", _batch('[parameters.random]\nseed = 1\ncount = 2\nfoo = 1\n'
                                 '"sc.pitch0" = {dist = "uniform", low = 0.0, high = 1.0}\n'),
-     "parameters.random.foo", "unknown key; allowed: seed, count, method"),
+     "parameters.random.foo", "unknown key 'foo'; allowed keys: seed, count, method"),
     # --- metrics
     ("metrics-not-a-table", _batch("metrics = 3\n" + OK_GRID), "metrics", "must be a table of NAME"),
     ("metric-not-a-table", _batch(OK_GRID + '[metrics]\npeak = "sc.pitch"\n'), "metrics.peak", "must be a table"),
@@ -193,7 +193,7 @@ FILE_CASES = [
     ("metric-infinite-limit", _batch(OK_GRID + '[metrics]\nm = { variable = "sc.pitch", stat = "peak", limit = inf }\n'),
      "metrics.m.limit", "must be a finite number, got inf"),
     ("metric-unknown-key", _batch(OK_GRID + '[metrics]\nm = { variable = "sc.pitch", stat = "peak", window = 3 }\n'),
-     "metrics.m.window", "unknown key; allowed: variable, stat"),
+     "metrics.m.window", "unknown key 'window'; allowed keys: variable, stat"),
     ("metric-reserved-name", _batch(OK_GRID + '[metrics]\nverdict = { variable = "sc.pitch", stat = "peak" }\n'),
      "metrics.verdict", "'verdict' is already a column"),
     ("metric-name-not-a-column", _batch(OK_GRID + '[metrics]\n"1st" = { variable = "sc.pitch", stat = "peak" }\n'),

@@ -165,16 +165,22 @@ def test_legal_environment_table_loads_and_resolves(tmp_path, table, entry):
 
 
 @pytest.mark.parametrize("builder", ["pythonfmu", "native"])
-def test_fmu_build_refuses_environment_loads(tmp_path, builder):
-    # the FMUs do not evaluate them yet: refused with the file and the table, never dropped silently
+@pytest.mark.parametrize("table,entry,fragment", [
+    (A, {**THR, "on": [[1.0, 2.0]]}, "thruster1.{throttle}"),
+    (A, {"kind": "cmg", "rotor_inertia": 0.1, "speed": 100.0, "gimbal_axis": [0.0, 1.0, 0.0],
+         "spin_axis": [0.0, 0.0, 1.0], "rate": 0.1, "on": [[1.0, 2.0]]}, "cmg1.{gimbal_angle, gimbal_rate"),
+], ids=["thruster-schedule", "cmg-schedule"])
+def test_fmu_build_refuses_load_schedules(tmp_path, builder, table, entry, fragment):
+    # the loads are FMU inputs, a schedule is not: refused with the file, the key and the input that
+    # replaces it, never dropped silently (the loads themselves build: tests/loads/test_env_fmu.py)
     from flexfmu.fmi import build as fmi_build
     from flexfmu.fmi import native_build
 
-    p = _write(tmp_path, E, [SRP])
+    p = _write(tmp_path, table, [entry])
     with pytest.raises(ConfigError) as err:
         if builder == "pythonfmu":
             fmi_build.build_spacecraft_fmu(p, tmp_path / "out")
         else:
             native_build.build_native_fmu(p, tmp_path / "out")
-    _assert_clear(err.value, p, "environment[0]", "not in FMUs yet", 1)
+    _assert_clear(err.value, p, f"{table}[0].on", fragment, 1)
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())

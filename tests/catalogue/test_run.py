@@ -235,7 +235,8 @@ def test_unquoted_dotted_parameter_is_understood(fmu_dir, tmp_path):
 
 def test_fmu_refusing_a_parameter_gives_failed_with_its_message(fmu_dir, tmp_path):
     res, head, d, s = _run(fmu_dir, tmp_path, [(PAR, "rtol = 2.0")])
-    assert res.verdict == "failed" and "rtol = 2.0" in res.message and "must be in (0, 1)" in res.message
+    # "rtol = 2" (the native FMU prints C's %g) or "rtol = 2.0" (the pythonfmu FMU)
+    assert res.verdict == "failed" and "rtol = 2" in res.message and "must be in (0, 1)" in res.message
     assert head == ["time", "sc.pitch", "sc.B1.length"] and d.shape[0] == 0 and s["time_reached"] is None
 
 
@@ -249,11 +250,13 @@ def test_ctrl_c_during_fmu_steps_is_a_clean_interrupt(fmu_dir, tmp_path):
             fired.append(threading.Timer(0.005, os.kill, (os.getpid(), signal.SIGINT)))
             fired[0].start()
 
-    res, head, d, s = _run(fmu_dir, tmp_path, stop=200.0, progress=progress)
+    # the pythonfmu FMUs, and 590 s (inside the deployment, where _length holds): a native run of
+    # 200 s ends in ~20 ms, before the signal lands on a loaded machine
+    res, head, d, s = _run(fmu_dir, tmp_path, stop=590.0, progress=progress, fmu_kind="python")
     fired[0].join()
     assert res.verdict == "interrupted" and res.message.startswith("interrupted at t = ")
     t_stop = float(res.message.split("t = ")[1].split(" s")[0])
-    assert 20.0 <= t_stop < 200.0 and d[-1, 0] == t_stop
+    assert 59.0 <= t_stop < 590.0 and d[-1, 0] == t_stop
     assert list(d[:, 0]) == list(np.arange(0.0, t_stop + 0.5, 1.0))
     assert d[:, 2] == pytest.approx(_length(d[:, 0]), rel=1e-12)
 

@@ -69,7 +69,7 @@ FILE_CASES = [
     ("adaptive-both-zero", [(ADA, "[experiment.adaptive]\nrtol = 0.0\natol = 0.0")], "experiment.adaptive.rtol",
      "both 0"),
     ("adaptive-rtol-string", [(ADA, "[experiment.adaptive]\nrtol = \"1e-4\"")], "experiment.adaptive.rtol",
-     "must be a finite number"),
+     "must be a number, got string '1e-4'"),
     ("adaptive-rtol-nan", [(ADA, "[experiment.adaptive]\nrtol = nan")], "experiment.adaptive.rtol",
      "must be a finite number"),
     ("adaptive-min-above-max", [(ADA, "[experiment.adaptive]\nmin_ticks = 8\nmax_ticks = 4")],

@@ -70,7 +70,7 @@ CASES = [
     ("tip-beyond-small-deflections", "sfu", {"B1.tip_z": "50"}, f"{M0}.initial_tip", "0.3 m"),
     ("tip-without-modes", "sfu", {"B1.tip_y": "0.1"}, f"{M0}.initial_tip", "no y modes"),
     ("deploy-beyond-material", "sfu", {"B1.deploy.to": "12"}, f"{M0}.deploy.to",
-     "12.0 m exceeds the member's full length 9.7 m (set by override B1.deploy.to=12)"),
+     "12.0 m exceeds the member's full length 10.15 m less the 0.45 m of it in the channel from stowage to position (at most 9.7 m can deploy) (set by override B1.deploy.to=12)"),
     ("required-key-removed", "sfu", {"B1.length": "none"}, f"{M0}.length",
      "missing required value (set by override B1.length=none)"),
     ("negative-mass", "sfu", {"B1.mass": "-1"}, f"{M0}.mass", "must be >= 0"),

@@ -176,9 +176,9 @@ CASES = [
     ("plate-width-negative", "sfu", edit("members", "B1", "width", -2.4), f"{M0}.width", ">= 0"),
     # --- deployment lengths
     ("deploy-to-beyond-material", "sfu", edit("members", "B1", "deploy", "to", 12.0), f"{M0}.deploy.to",
-     "exceeds the member's full length 9.7 m"),
+     "at most 9.7 m can deploy"),
     ("deploy-from-beyond-material", "sfu", edit("members", "B1", "deploy", "from", 10.0), f"{M0}.deploy.from",
-     "exceeds the member's full length 9.7 m"),
+     "at most 9.7 m can deploy"),
     ("deploy-from-below-rigid-minimum", "sfu", edit("members", "B1", "deploy", "from", 2.0), f"{M0}.deploy.from",
      "below the rigid minimum rigid_below = 3.0 m"),
     ("deploy-acceleration-infeasible", "sfu", edit("members", "B1", "deploy", "acceleration", 1e-6),

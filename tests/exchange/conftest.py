@@ -18,7 +18,7 @@ def ssp_fmus(fmu_dir):
     from flexfmu.cosim.run import resolve_fmu
 
     return {"orbit": fmu_dir / "orbit.fmu", "sfu": fmu_dir / "sfu.fmu",
-            "controller": resolve_fmu("controller", Path("."), fmu_dir)}
+            "controller": resolve_fmu("controller", Path("."), fmu_dir, kind="python")}     # as orbit and sfu
 
 
 @pytest.fixture

@@ -9,7 +9,7 @@ from flexfmu.cli import main
 def test_build_a_toml_spacecraft_and_validate(tmp_path, capsys):
     toml = tmp_path / "tiny.toml"
     toml.write_text('name = "tiny"\n[central]\nmass = 10.0\ninertia = [1.0, 2.0, 3.0, 0.0, 0.0, 0.0]\n')
-    assert main(["build", str(toml), "--no-orbit", "--out", str(tmp_path / "out")]) == 0
+    assert main(["build", "--python", str(toml), "--no-orbit", "--out", str(tmp_path / "out")]) == 0
     fmu = tmp_path / "out" / "tiny.fmu"
     assert fmu.is_file() and "valid" in capsys.readouterr().out
     assert main(["validate", str(fmu)]) == 0

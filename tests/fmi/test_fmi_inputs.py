@@ -52,7 +52,9 @@ def test_generalized_force_matches_simulate(fmus):
     for k, name in enumerate(("pitch", "B1.z1", "B2.z1")):
         want = ref.column(name)[1:]
         assert np.abs(got[:, k] - want).max() <= 1e-6 * np.abs(want).max() + 1e-12, name   # atol 1e-12
-    assert np.abs(got[:, 1]).max() > 2 * np.abs(got[:, 2]).max()     # loaded B1; B2 moves through the hub
+    # the force acts on B1: B1 moves more than B2, which only moves through the hub's reaction
+    # (1.6x with the roots at the faces and the stacks at 2.0 m; a Q landing on B2 would invert it)
+    assert np.abs(got[:, 1]).max() > 1.2 * np.abs(got[:, 2]).max()
 
 
 def test_generalized_force_gives_the_static_deflection_Q_over_K(fmus):

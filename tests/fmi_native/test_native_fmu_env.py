@@ -23,7 +23,7 @@ def test_fmu_env_prints_nothing_needed_for_native_fmus_and_the_variables_for_pyt
     assert main(["fmu-env"]) == 0
     out = capsys.readouterr().out
     env = pythonfmu_host_environment()
-    assert "native FMUs (flexfmu build --native): a host needs nothing" in out
+    assert "native FMUs (flexfmu build, the default): a host needs nothing" in out
     for name in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH"):
         assert f"  {name}={env[name]}" in out
     assert Path(env["LD_PRELOAD"]).name.startswith("libpython") and Path(env["LD_PRELOAD"]).is_file()

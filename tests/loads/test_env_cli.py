@@ -57,4 +57,6 @@ def test_linearize_refuses_environment_loads(tmp_path, capsys):
     f.write_text(TOML)
     rc = main(["linearize", str(f), "--out", str(tmp_path / "lin")])
     assert rc != 0
-    assert "loads (flexfmu.loads.registry) are not linearized" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "loads (flexfmu.loads.registry) are not linearized" in err
+    assert "actuators[0] thruster 'thruster1'" in err           # the load, by key, kind and name

@@ -89,3 +89,30 @@ def test_thruster_in_free_flight():
     fired = np.clip(r.t, 0.0, 2.0)
     np.testing.assert_allclose(r.column("H_x"), T * ARM * fired, rtol=0, atol=1e-12)
     np.testing.assert_allclose(r.column("omega_x"), T * ARM * fired / I_B[0], rtol=0, atol=1e-14)
+
+
+@pytest.mark.skipif(not native.available(), reason="the compiled core is not available")
+def test_angular_impulse_r_cross_F_in_free_flight_from_an_offset_centre_of_mass():
+    # an isotropic hub (I about its CM c = (0.1, -0.2, 0.3)) at rest in free flight; a thruster at
+    # r with a skew direction d fires T over [0, 2) s: the couple (r - c) x T d keeps its direction
+    # (the body turns about it), so H = (r - c) x F min(t, 2) and omega = H / I, in B and in N.
+    # (Its delta-v F t / m is not a state of the model: the CM keeps its orbit, docs/model.md.)
+    import dataclasses
+
+    from flexfmu.config.model import CentralBody, OrbitSpec
+
+    I, c, r = 150.0, np.array([0.1, -0.2, 0.3]), np.array([0.5, 1.0, -0.4])
+    d = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    thr = Thruster(thrust=T, position=tuple(r), direction=tuple(d), on=((0.0, 2.0),))
+    sc = dataclasses.replace(spacecraft(actuators=[thr]), orbit=OrbitSpec(type="free"),
+                             central=CentralBody(50.0, (I, I, I, 0.0, 0.0, 0.0), cm=tuple(c)))
+    model, orbit = built(sc)
+    r_ = simulate(model, orbit, 3.0, output_interval=0.25, engine="c", x0=aligned_state(model, omega=(0.0, 0.0, 0.0)))
+    assert r_.status == 0, r_.message
+    tau = np.cross(r - c, T * d)
+    assert abs(tau @ d) < 1e-15 and np.abs(tau).min() > 0.05          # skew: every axis takes a share
+    fired = np.clip(r_.t, 0.0, 2.0)[:, None]
+    H = np.column_stack([r_.column(f"H_{a}") for a in "xyz"])
+    w = np.column_stack([r_.column(f"omega_{a}") for a in "xyz"])
+    np.testing.assert_allclose(H, tau * fired, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(w, tau * fired / I, rtol=0, atol=1e-14)

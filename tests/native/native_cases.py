@@ -79,15 +79,23 @@ def jointed(stiff: bool, gravity: bool) -> Spacecraft:
                       options=Options(stiffening=stiff, gravity=gravity, quadrature=6))
 
 
-def deployer(profile: Profile, stiff: bool = True) -> Spacecraft:
+# stowage points of the deploying members D and F (None: at the root) and the material added to
+# their lengths for the channel: "root" is today's model, "offset" puts D's stack 1.45 m from its
+# root along an oblique channel (not along its axis) and F's 0.5 m behind its root along its axis
+STOWAGE = {"root": (None, None, 0.0), "offset": ((0.4, -0.3, 0.5), (0.0, -0.5, 0.0), 1.5)}
+
+
+def deployer(profile: Profile, stiff: bool = True, stowage: str = "root") -> Spacecraft:
     """Rigid hub with one deploying plate (2 bending modes) and one fixed-length
-    deploying boom (profile disabled), plus a fixed beam."""
+    deploying boom (profile disabled), plus a fixed beam; ``stowage`` a key of STOWAGE."""
+    s_D, s_F, extra = STOWAGE[stowage]
     members = (
-        Member("D", "Bc", "plate", 9.0, U(2.0), position=(0.0, 1.0, 0.0), axis=(0, 1, 0), normal=(0, 0, 1),
-               width=1.0, EI_z=U(2e3), EI_y=U(4e3), modes=Modes(y=1, z=2), damping_ratio=0.01, deploy=profile),
-        Member("F", "Bc", "beam", 6.0, U(1.0), position=(0.0, -1.0, 0.0), axis=(0, -1, 0), normal=(0, 0, 1),
-               EI_z=U(1e3), modes=Modes(z=1),
-               deploy=Profile(2.0, 6.0, 100.0, 0.0, enabled=False)),
+        Member("D", "Bc", "plate", 9.0 + extra, U(2.0), position=(0.0, 1.0, 0.0), axis=(0, 1, 0), normal=(0, 0, 1),
+               width=1.0, EI_z=U(2e3), EI_y=U(4e3), modes=Modes(y=1, z=2), damping_ratio=0.01, deploy=profile,
+               stowage=s_D),
+        Member("F", "Bc", "beam", 6.0 + extra, U(1.0), position=(0.0, -1.0, 0.0), axis=(0, -1, 0),
+               normal=(0, 0, 1), EI_z=U(1e3), modes=Modes(z=1),
+               deploy=Profile(2.0, 6.0, 100.0, 0.0, enabled=False), stowage=s_F),
         Member("B", "Bc", "beam", 5.0, U(3.0), position=(1.0, 0.0, 0.0), axis=(1, 0, 0), normal=(0, 0, 1),
                EI_z=U(5e3), EI_y=U(5e3), modes=Modes(y=1, z=1)),
     )

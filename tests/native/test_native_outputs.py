@@ -17,7 +17,7 @@ from flexfmu.config.model import Point
 from flexfmu.dynamics.outputs import evaluate_outputs, evaluate_state_outputs, needs_dynamics, output_names
 from flexfmu.dynamics.structure import build
 
-from native_cases import (PROFILES, TOL, core_available, deployer, jointed, random_inputs,  # noqa: F401
+from native_cases import (PROFILES, STOWAGE, TOL, core_available, deployer, jointed, random_inputs,  # noqa: F401
                           random_states, tree)
 
 pytestmark = pytest.mark.usefixtures("core_available")
@@ -76,9 +76,12 @@ def test_joints_wheels_probes(stiff):
 
 
 @pytest.mark.parametrize("which", ["retrieve-constant", "deploy-trapezoid"])
-def test_deployment_lengths_and_energies(which):
+@pytest.mark.parametrize("stowage", list(STOWAGE), ids=[f"stowage-{k}" for k in STOWAGE])
+def test_deployment_lengths_and_energies(which, stowage):
+    """Also with the stacks away from the roots: the channel's momentum and kinetic energy
+    (v = l_dot u) enter H and T in C as in dynamics/invariants.py."""
     profile, times = PROFILES[which]
-    model = build(_with_probes(deployer(profile)))
+    model = build(_with_probes(deployer(profile, stowage=stowage)))
     rng = np.random.default_rng(23)
     cases = [(t, x, random_inputs(model, rng)) for t in times for x in random_states(model, rng, 1)]
     assert_outputs_match(model, cases)

@@ -16,7 +16,7 @@ from flexfmu.config.model import CentralBody, Distribution, Joint, Member, Modes
 from flexfmu.dynamics.eom import Inputs, evaluate, lengths_at
 from flexfmu.dynamics.structure import build, build_system_modes
 
-from native_cases import (PROFILES, TOL, core_available, deployer, jointed, random_inputs,  # noqa: F401
+from native_cases import (PROFILES, STOWAGE, TOL, core_available, deployer, jointed, random_inputs,  # noqa: F401
                           random_states, tree)
 
 pytestmark = pytest.mark.usefixtures("core_available")
@@ -153,10 +153,12 @@ def test_wheel_inputs_enter_only_in_torque_mode():
 @pytest.mark.parametrize("which", list(PROFILES))
 @pytest.mark.parametrize("stiff", [True, False], ids=["stiffening", "linear"])
 @pytest.mark.parametrize("gram", [True, False], ids=["gram", "per-point"])
-def test_deployment_and_retrieval(which, stiff, gram):
+@pytest.mark.parametrize("stowage", list(STOWAGE), ids=[f"stowage-{k}" for k in STOWAGE])
+def test_deployment_and_retrieval(which, stiff, gram, stowage):
     profile, times = PROFILES[which]
-    model = build(deployer(profile, stiff))
+    model = build(deployer(profile, stiff, stowage))
     assert len(model.deploying) == 2 and model.deploying[1].profile is None
+    assert (model.deploying[0].channel_length > 1.4) == (stowage == "offset")
     core = native.Core(model, native.pack(model, gram=gram))
     dep_kind = native.block.GROUP_DGRAM if gram else native.block.GROUP_DEPLOY
     assert [g[0] for g in core.block.groups].count(dep_kind) == 2

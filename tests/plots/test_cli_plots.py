@@ -79,7 +79,7 @@ def test_simulate_no_plots_writes_results_and_summary_only(tmp_path, capsys):
 def test_a_tumbling_run_says_so_in_every_title_and_the_report(fmu_dir, tmp_path, capsys, figures):
     out = tmp_path / "tumble"
     rc = main(["run", str(B1), "--set", "sc.pitch_rate0=0.01", "--stop-time", "400", "--fmus", str(fmu_dir),
-               "--out", str(out)])
+               "--python", "--out", str(out)])          # the session's pythonfmu FMUs: nothing to build
     assert rc == 0                                         # a tumble is a verdict, not an error
     summary = json.loads((out / "summary.json").read_text())
     assert summary["verdict"] == "tumbled"

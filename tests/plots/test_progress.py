@@ -9,7 +9,8 @@ from io import StringIO
 
 import pytest
 
-from flexfmu.progress import BatchProgress, Progress, log_gap
+from flexfmu.batch.progress import BatchProgress
+from flexfmu.progress import Progress, log_gap
 
 
 class _Clock:

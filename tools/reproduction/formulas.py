@@ -176,6 +176,17 @@ TABLE2 = dict(Ic_after=(7524.0, 4410.0, 5764.0), Ic_before=(7839.2, 4410.0, 6079
               own_before=(20.0, 68.7, 69.0), own_after=(20.0, 2321.0, 2331.0), width=2.4)
 
 
+SFU_ROOT, SFU_STOW = 2.45, 2.0     # m: flexfmu's sfu: roots at l_c / 2, stowed stacks at sqrt(315.2 / 78.8)
+
+
+def channel_inertia(mu, a, b, width=0.0):
+    """(I_xx, I_yy, I_zz) [kg m^2] about O_c of one pedal's channel: a uniform rod of mu |b - a| kg
+    on the y axis from |y| = a to b, spread over ``width`` along x: int y^2 dm = m (a^2 + a b + b^2)/3."""
+    m = mu * abs(b - a)
+    yy, xx = m * (a * a + a * b + b * b) / 3.0, m * width * width / 12.0
+    return np.array([yy, xx, yy + xx])
+
+
 @dataclass(frozen=True)
 class SfuInertia:
     """Inertia [kg m^2] of the SFU about its centre of mass, in the in-plane body axes, for pedal
@@ -186,12 +197,16 @@ class SfuInertia:
     0.433 at both); the stowed stack is a point at radius ``r_stow`` on the y axis, as Table 2's
     "before" column treats it.  "uniform" is flexfmu's model: a uniform 2.4 m strip
     (m w^2/12, m l^2/3, m l^2/3 + m w^2/12) and the stowed stack spread over the width.
-    ``r_root`` [m] is the pedal root radius, ``r_stow`` [m] that of the stowed material
-    (default: the root)."""
+    ``r_root`` [m] is the pedal root radius (default B_c's face, l_c / 2 = 2.45 m, as in flexfmu's
+    sfu), ``r_stow`` [m] that of the stowed stack (default 2.0 m, from Table 2's inertia drop; None:
+    at the root).  Between them a channel holds mu |r_root - r_stow| of each pedal's material at
+    every length (flexfmu's model, docs/model.md "Stowage and channel"); B_c's tabulated "after"
+    mass and inertia contain the channels of the default geometry (as flexfmu's sfu books them,
+    docs/configurations.md), so another geometry swaps them for its own."""
 
     pedal: str = "table2"
-    r_root: float = 2.0
-    r_stow: float | None = None
+    r_root: float = SFU_ROOT
+    r_stow: float | None = SFU_STOW
     mass_per_length: float = 57.0 / 9.7
     full_length: float = 9.7
 
@@ -218,13 +233,20 @@ class SfuInertia:
         +y, B2 along -y; ``pedals`` says which pedals exist."""
         mu, L = self.mass_per_length, self.full_length
         r, rs = self.r_root, (self.r_root if self.r_stow is None else self.r_stow)
-        I = np.array(TABLE2["Ic_after"], float)
-        M = 3886.0 + 2 * mu * L
+        w = TABLE2["width"] if self.pedal == "uniform" else 0.0
+        # B_c after deployment holds the default geometry's two channels: swap them for this one's
+        ch0, ch = channel_inertia(mu, SFU_STOW, SFU_ROOT, w), channel_inertia(mu, rs, r, w)
+        d0, d = SFU_ROOT - SFU_STOW, abs(r - rs)
+        I = np.array(TABLE2["Ic_after"], float) - 2 * ch0
+        M = 3886.0 - 2 * mu * d0 + 2 * mu * L
         first = 0.0                               # integral y dm over the pedal material
         w2 = TABLE2["width"] ** 2 / 12
         for sign, l, on in ((1.0, l1, pedals[0]), (-1.0, l2, pedals[1])):
             if not on:
                 continue
+            I += ch
+            M += mu * d
+            first += sign * mu * d * (r + rs) / 2
             ms, md = mu * (L - l), mu * l
             Ix, Iy, Iz = self.own(l)
             transport = 2 * r * md * l / 2 + r * r * md    # from the root at r to O_c, about x and z

@@ -154,13 +154,13 @@ def build_and_check(spec: BatchSpec, fmu_dir: Path) -> dict:
     instance.  ConfigError naming the batch file and key."""
     import difflib
 
-    from ..cosim.run import resolve_fmu
+    from ..cosim.run import resolve_entry
 
     sc = spec.scenario
     paths, problems = {}, []
     for i, f in enumerate(sc.fmus):
         try:
-            paths[f.name] = resolve_fmu(f.fmu, sc.directory, fmu_dir, False, f.overrides)
+            paths[f.name] = resolve_entry(sc, i, fmu_dir)     # a controller: for the spacecraft it measures
         except ConfigError as e:
             problems += [Problem(f"scenario (fmus[{i}] ({f.name}))", p.message, sc.file) for p in e.problems]
     if problems:
@@ -279,18 +279,20 @@ def _member_fmus(sc, base, base_paths: dict, fmu_dir: Path, built: dict) -> dict
     member starts.  Members never build or check FMUs themselves, so a batch runs on
     one set of FMU files even while flexfmu's sources change.  ConfigError for a
     member whose overrides the spacecraft refuses."""
-    from ..cosim.run import resolve_fmu
+    from ..cosim.run import controlled_spacecraft, resolve_entry
 
     paths = {}
     for i, f in enumerate(sc.fmus):
         b = base.fmus[i] if i < len(base.fmus) else None
-        if b is not None and (b.fmu, b.overrides) == (f.fmu, f.overrides) and f.name in base_paths:
+        same_craft = f.fmu != "controller" or controlled_spacecraft(base, i) == controlled_spacecraft(sc, i)
+        if b is not None and (b.fmu, b.overrides) == (f.fmu, f.overrides) and same_craft and f.name in base_paths:
             paths[f.name] = base_paths[f.name]
             continue
-        key = (f.fmu, repr(sorted((k, repr(v)) for k, v in f.overrides.items())))
+        key = (f.fmu, repr(sorted((k, repr(v)) for k, v in f.overrides.items())),
+               repr(controlled_spacecraft(sc, i)) if f.fmu == "controller" else "")     # its spacecraft's variant
         if key not in built:
             try:
-                built[key] = resolve_fmu(f.fmu, sc.directory, fmu_dir, False, f.overrides)
+                built[key] = resolve_entry(sc, i, fmu_dir)
             except ConfigError as e:
                 built[key] = e
         if isinstance(built[key], ConfigError):

@@ -24,17 +24,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
-from ..config.errors import ConfigError, Problem
-from ..cosim.scenario import Scenario, load_scenario, scenario_to_dict, with_overrides
+from ..config.schema import (BadValue, Collector, ConfigError, Problem, Table, choice, did_you_mean, dotted, integer,
+                             number, read_toml, string, table_keys)
+from ..cosim.scenario import Scenario, apply_overrides, load_scenario, scenario_to_dict, with_overrides
 
-try:  # Python 3.11+
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover
-    import tomli as tomllib
-
-TOP = ("name", "description", "scenario", "set", "parameters", "metrics")
-BLOCKS = ("grid", "zip", "random")
-RANDOM_KEYS = ("seed", "count", "method")
 METHODS = ("random", "lhs")
 DISTRIBUTIONS = {                          # dist -> (required keys, optional keys)
     "uniform": (("low", "high"), ()),
@@ -42,9 +35,7 @@ DISTRIBUTIONS = {                          # dist -> (required keys, optional ke
     "truncnormal": (("mean", "std", "low", "high"), ()),
     "choice": (("values",), ()),
 }
-RANGE_KEYS = ("start", "stop", "step", "num")
 STATS = ("min", "max", "peak", "final", "mean", "rms", "slope", "at", "first_crossing")
-METRIC_KEYS = ("variable", "stat", "time", "level", "direction", "abs", "from", "to", "limit")
 DIRECTIONS = ("either", "up", "down")
 # columns every member row has (a metric may not take these names)
 RESERVED = ("index", "id", "verdict", "message", "time_reached", "wall_time_s")
@@ -90,8 +81,8 @@ class RandomSpec:
 
     seed: int
     count: int
-    method: str
-    distributions: tuple              # ((name, Distribution), ...)
+    method: str = "random"
+    distributions: tuple = field(default=(), metadata={"toml": False})   # ((name, Distribution), ...): the other keys
 
     def samples(self) -> list[tuple]:
         """``count`` rows of Python values, in the order of ``distributions``."""
@@ -119,15 +110,15 @@ class Metric:
     window ``start``..``end`` [s] (TOML ``from``/``to``); an optional ``limit``
     adds a column ``<name>_ok`` (value <= limit)."""
 
-    name: str
+    name: str = field(metadata={"toml": False})          # the key of its table in [metrics]
     variable: str
     stat: str
     time: Optional[float] = None
     level: Optional[float] = None
     direction: str = "either"
     abs: bool = False
-    start: Optional[float] = None
-    end: Optional[float] = None
+    start: Optional[float] = field(default=None, metadata={"key": "from"})
+    end: Optional[float] = field(default=None, metadata={"key": "to"})
     limit: Optional[float] = None
 
     def as_dict(self) -> dict:
@@ -159,6 +150,21 @@ class Member:
 
 
 @dataclass(frozen=True)
+class RangeSpec:
+    """A grid axis given as a range (the schema of ``{start, stop, step | num}``): from
+    ``start`` to ``stop`` by ``step``, or ``num`` values evenly spaced (both ends included)."""
+
+    start: float
+    stop: float
+    step: Optional[float] = None
+    num: Optional[int] = None
+
+
+# TOML layout: grid, zip and random are blocks of the [parameters] table
+_PARAMETERS = {"table": "parameters"}
+
+
+@dataclass(frozen=True)
 class BatchSpec:
     """A validated batch: ``scenario`` is the base with ``set`` applied."""
 
@@ -166,12 +172,12 @@ class BatchSpec:
     description: str
     scenario: Scenario
     set: tuple = ()                   # ((name, value), ...)
-    grid: tuple = ()                  # ((name, (values...)), ...)
-    zip: tuple = ()                   # groups, each ((name, (values...)), ...) of one length
-    random: Optional[RandomSpec] = None
+    grid: tuple = field(default=(), metadata=_PARAMETERS)    # ((name, (values...)), ...)
+    zip: tuple = field(default=(), metadata=_PARAMETERS)     # groups, each ((name, (values...)), ...) of one length
+    random: Optional[RandomSpec] = field(default=None, metadata=_PARAMETERS)
     metrics: tuple = ()               # Metric, ...
-    file: Optional[str] = None
-    raw_parameters: dict = field(default_factory=dict, compare=False)   # as given, for batch.json
+    file: Optional[str] = field(default=None, metadata={"toml": False})
+    raw_parameters: dict = field(default_factory=dict, compare=False, metadata={"toml": False})  # as given, for batch.json
 
     @property
     def parameter_names(self) -> list[str]:
@@ -252,13 +258,11 @@ def member_id(base: str, parameters: tuple) -> str:
 # ---------------------------------------------------------------------------------------------
 # reading
 
-class _P:
-    def __init__(self, file: Optional[str]):
-        self.file = file
-        self.items: list[Problem] = []
-
-    def add(self, key: str, msg: str) -> None:
-        self.items.append(Problem(key, msg, self.file))
+TOP = table_keys(BatchSpec)
+BLOCKS = table_keys(BatchSpec, "parameters")
+RANDOM_KEYS = table_keys(RandomSpec)
+RANGE_KEYS = table_keys(RangeSpec)
+METRIC_KEYS = table_keys(Metric)
 
 
 def _q(name: str) -> str:
@@ -277,44 +281,22 @@ def _finite(v) -> bool:
 def load_batch(path) -> BatchSpec:
     """Read and validate a batch TOML file (its ``scenario`` path is relative to it)."""
     path = Path(path)
-    file = str(path)
-    if not path.is_file():
-        raise ConfigError(Problem("", f"no batch file {file!r}", file))
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError as e:
-        raise ConfigError(Problem("", f"not a UTF-8 text file: {e}", file)) from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(Problem("", f"TOML syntax error: {e}", file)) from None
-    return batch_from_dict(data, file=file, base_dir=path.resolve().parent)
+    return batch_from_dict(read_toml(path, "batch"), file=str(path), base_dir=path.resolve().parent)
 
 
 def batch_from_dict(d: dict, file: Optional[str] = None, base_dir=None) -> BatchSpec:
     """Validate a dict shaped like the batch file; ``scenario`` may be a path (relative to
     ``base_dir``, default the working folder) or a :class:`Scenario`."""
-    pr = _P(file)
+    pr = Collector(file=file)
     if not isinstance(d, dict):
         raise ConfigError(Problem("", f"a batch must be a table, got {type(d).__name__}", file))
-    for k in d:
-        if k not in TOP:
-            pr.add(k, f"unknown key; allowed: {', '.join(TOP)}")
-    name = d.get("name", Path(file).stem if file else "batch")
-    if not isinstance(name, str) or not name.strip():
-        pr.add("name", f"must be a non-empty string, got {name!r}")
-        name = "batch"
-    desc = d.get("description", "")
-    if not isinstance(desc, str):
-        pr.add("description", f"must be a string, got {desc!r}")
-        desc = ""
+    top = Table(pr, d, "", BatchSpec)
+    name = top.get("name", string(nonempty=True), Path(file).stem if file else "batch", sub="batch")
+    desc = top.get("description", string(), "")
     base = _base_scenario(pr, d, base_dir)
     set_items = _set(pr, d.get("set", {}))
-    params = d.get("parameters", {})
-    if not isinstance(params, dict):
-        pr.add("parameters", "must be a table with grid, zip and/or random tables")
-        params = {}
-    for k in params:
-        if k not in BLOCKS:
-            pr.add(f"parameters.{k}", f"unknown block; allowed: {', '.join(BLOCKS)}")
+    params = Table(pr, d.get("parameters", {}), "parameters", BatchSpec, table="parameters", noun="block",
+                   what="a table with grid, zip and/or random tables").data
     grid = _grid(pr, params.get("grid", {}))
     raw_zip = params.get("zip", {})
     keyed = [(f"zip[{i}]", g) for i, g in enumerate(raw_zip)] if isinstance(raw_zip, list) else [("zip", raw_zip)]
@@ -330,8 +312,7 @@ def batch_from_dict(d: dict, file: Optional[str] = None, base_dir=None) -> Batch
     if scenario is not None:
         _check_names(pr, scenario, blocks)
     metrics = _metrics(pr, d.get("metrics", {}), scenario, [n for _, ns in blocks for n in ns])
-    if pr.items:
-        raise ConfigError(pr.items)
+    pr.raise_if_any()
     spec = BatchSpec(name.strip(), desc, scenario, tuple(set_items), tuple(grid), tuple(tuple(g) for g in zipped), rnd,
                      tuple(metrics), file, _jsonable(params))
     n = spec.count()
@@ -344,7 +325,7 @@ def _jsonable(v):
     return json.loads(json.dumps(v, default=str))
 
 
-def _base_scenario(pr: _P, d: dict, base_dir) -> Optional[Scenario]:
+def _base_scenario(pr: Collector, d: dict, base_dir) -> Optional[Scenario]:
     src = d.get("scenario")
     if isinstance(src, Scenario):
         return src
@@ -362,30 +343,27 @@ def _base_scenario(pr: _P, d: dict, base_dir) -> Optional[Scenario]:
     try:
         return load_scenario(p)
     except ConfigError as e:        # the scenario's own problems, at its file and keys
-        pr.items += [Problem(f"scenario ({q.key})" if q.key else "scenario", q.message, q.file or str(p))
-                     for q in e.problems]
+        pr.problems += [Problem(f"scenario ({q.key})" if q.key else "scenario", q.message, q.file or str(p))
+                        for q in e.problems]
         return None
 
 
-def _flat(table: dict, leaf) -> dict:
-    """Dotted names joined back (an unquoted ``sc.pitch0 = [...]`` is nested tables);
-    ``leaf(value)`` says whether a table is a value (a range, a distribution) itself."""
-    out: dict = {}
-    for k, v in table.items():
-        if isinstance(v, dict) and not leaf(v):
-            for n, x in _flat(v, leaf).items():
-                out[f"{k}.{n}"] = x
-        else:
-            out[k] = v
-    return out
+def _flat(pr: Collector, key: str, table: dict, leaf=None) -> dict:
+    """Dotted names joined back (an unquoted ``sc.pitch0 = [...]`` is nested tables;
+    :func:`~flexfmu.config.schema.dotted`); ``leaf(value)`` says whether a table is a value
+    (a range, a distribution) itself; a name given twice is a problem under ``key``."""
+    flat, twice = dotted(table, leaf)
+    for n in twice:
+        pr.add(f"{key}.{_q(n)}", "is given twice (once quoted, once as a dotted key)")
+    return flat
 
 
-def _set(pr: _P, table) -> list:
+def _set(pr: Collector, table) -> list:
     if not isinstance(table, dict):
         pr.add("set", "must be a table of NAME = value (the names of `flexfmu run --set`)")
         return []
     items = []
-    for k, v in _flat(table, lambda v: False).items():
+    for k, v in _flat(pr, "set", table).items():
         if isinstance(v, dict):
             pr.add(f"set.{_q(k)}", "is a table; give a single value")
         else:
@@ -393,20 +371,20 @@ def _set(pr: _P, table) -> list:
     return items
 
 
-def _apply_set(pr: _P, base: Scenario, items: list) -> Optional[Scenario]:
+def _apply_set(pr: Collector, base: Scenario, items: list) -> Optional[Scenario]:
     try:
         return with_overrides(base, items, typed=True)
     except ConfigError as e:
-        pr.items += [Problem(f"set: {q.key}" if q.key else "set", q.message, pr.file) for q in e.problems]
+        pr.problems += [Problem(f"set: {q.key}" if q.key else "set", q.message, pr.file) for q in e.problems]
         return None
 
 
-def _grid(pr: _P, table) -> list:
+def _grid(pr: Collector, table) -> list:
     if not isinstance(table, dict):
         pr.add("parameters.grid", "must be a table of NAME = [values] or {start, stop, step | num}")
         return []
     out = []
-    for name, v in _flat(table, lambda v: "start" in v or "stop" in v).items():
+    for name, v in _flat(pr, "parameters.grid", table, lambda v: "start" in v or "stop" in v).items():
         key = f"parameters.grid.{_q(name)}"
         values = _range(pr, key, v) if isinstance(v, dict) else _values(pr, key, v)
         if values:
@@ -414,7 +392,7 @@ def _grid(pr: _P, table) -> list:
     return out
 
 
-def _values(pr: _P, key: str, v) -> list:
+def _values(pr: Collector, key: str, v) -> list:
     if not isinstance(v, list):
         pr.add(key, f"must be a list of values or a range table {{start, stop, step | num}}, got {v!r}")
         return []
@@ -431,13 +409,10 @@ def _values(pr: _P, key: str, v) -> list:
     return list(v)
 
 
-def _range(pr: _P, key: str, r: dict) -> list:
+def _range(pr: Collector, key: str, r: dict) -> list:
     """Inclusive range: start, stop and step (stop included when a whole number of
     steps away, to 1e-9 of a step) or num (evenly spaced, both ends included)."""
-    bad = [k for k in r if k not in RANGE_KEYS]
-    for k in bad:
-        pr.add(f"{key}.{k}", f"unknown key; a range has {', '.join(RANGE_KEYS)}")
-    ok = not bad
+    ok = not Table(pr, r, key, RangeSpec, context=" in a range").unknown()
     for k in ("start", "stop"):
         if k not in r:
             pr.add(f"{key}.{k}", "is required in a range")
@@ -478,14 +453,14 @@ def _range(pr: _P, key: str, r: dict) -> list:
     return [start + k * step if ints else float(start + k * step) for k in range(n + 1)]
 
 
-def _zip(pr: _P, table, key: str) -> list:
+def _zip(pr: Collector, table, key: str) -> list:
     """One zip group: lists side by side ([[parameters.zip]] gives several groups,
     multiplied like grid axes)."""
     if not isinstance(table, dict):
         pr.add(key, "must be a table of NAME = [values], all of one length (or an array of such tables)")
         return []
     out = []
-    for name, v in _flat(table, lambda v: False).items():
+    for name, v in _flat(pr, key, table).items():
         values = _values(pr, f"{key}.{_q(name)}", v)
         if values:
             out.append((name, tuple(values)))
@@ -497,41 +472,32 @@ def _zip(pr: _P, table, key: str) -> list:
     return out
 
 
-def _random(pr: _P, table) -> Optional[RandomSpec]:
+def _random(pr: Collector, table) -> Optional[RandomSpec]:
     key = "parameters.random"
     if not isinstance(table, dict):
         pr.add(key, "must be a table: seed, count, method and NAME = {dist = ...}")
         return None
-    n0 = len(pr.items)
-    seed = table.get("seed")
-    if seed is None:
-        pr.add(f"{key}.seed", "is required: the seed makes the members reproducible")
-    elif isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        pr.add(f"{key}.seed", f"must be an integer >= 0, got {seed!r}")
-    count = table.get("count")
-    if count is None:
-        pr.add(f"{key}.count", "is required: the number of samples")
-    elif isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= MAX_MEMBERS:
-        pr.add(f"{key}.count", f"must be an integer in 1..{MAX_MEMBERS}, got {count!r}")
-    method = table.get("method", "random")
-    if method not in METHODS:
-        pr.add(f"{key}.method", f"must be one of {', '.join(METHODS)}, got {method!r}")
-    dists = []
+    n0 = len(pr)
     rest = {k: v for k, v in table.items() if k not in RANDOM_KEYS}
-    for name, v in _flat(rest, lambda v: "dist" in v).items():
+    t = Table(pr, table, key, RandomSpec, keys=RANDOM_KEYS + tuple(rest))    # the rest: distributions
+    seed = t.get("seed", integer(0), missing="is required: the seed makes the members reproducible")
+    count = t.get("count", integer(1, MAX_MEMBERS), missing="is required: the number of samples")
+    method = t.get("method", choice(METHODS))
+    dists = []
+    for name, v in _flat(pr, key, rest, lambda v: "dist" in v).items():
         if "." not in name:
-            pr.add(f"{key}.{name}", f"unknown key; allowed: {', '.join(RANDOM_KEYS)} and "
-                                    "\"INSTANCE.PARAM\" = {dist = ...}")
+            pr.add(f"{key}.{name}", f"unknown key {name!r}{did_you_mean(name, RANDOM_KEYS)}; allowed keys: "
+                                    f"{', '.join(RANDOM_KEYS)} and \"INSTANCE.PARAM\" = {{dist = ...}}")
             continue
         d = _distribution(pr, f"{key}.{_q(name)}", v)
         if d is not None:
             dists.append((name, d))
-    if not dists and len(pr.items) == n0:
+    if not dists and len(pr) == n0:
         pr.add(key, "has no distributions: give \"INSTANCE.PARAM\" = {dist = ...}")
-    return None if len(pr.items) > n0 else RandomSpec(seed, count, method, tuple(dists))
+    return None if len(pr) > n0 else RandomSpec(seed, count, method, tuple(dists))
 
 
-def _distribution(pr: _P, key: str, v) -> Optional[Distribution]:
+def _distribution(pr: Collector, key: str, v) -> Optional[Distribution]:
     if not isinstance(v, dict) or "dist" not in v:
         pr.add(key, f"must be a table {{dist = {' | '.join(DISTRIBUTIONS)}, ...}}, got {v!r}")
         return None
@@ -540,14 +506,12 @@ def _distribution(pr: _P, key: str, v) -> Optional[Distribution]:
         pr.add(f"{key}.dist", f"must be one of {', '.join(DISTRIBUTIONS)}, got {kind!r}")
         return None
     required, optional = DISTRIBUTIONS[kind]
-    n0 = len(pr.items)
-    for k in v:
-        if k != "dist" and k not in required + optional:
-            pr.add(f"{key}.{k}", f"unknown key for a {kind} distribution; it has {', '.join(required + optional)}")
+    n0 = len(pr)
+    Table(pr, v, key, keys=("dist",) + required + optional, context=f" for a {kind} distribution")
     for k in required:
         if k not in v:
             pr.add(f"{key}.{k}", f"is required for a {kind} distribution")
-    if len(pr.items) > n0:
+    if len(pr) > n0:
         return None
     if kind == "choice":
         values = _values(pr, f"{key}.values", v["values"])
@@ -555,18 +519,18 @@ def _distribution(pr: _P, key: str, v) -> Optional[Distribution]:
     for k in required:
         if not _finite(v[k]):
             pr.add(f"{key}.{k}", f"must be a finite number, got {v[k]!r}")
-    if len(pr.items) > n0:
+    if len(pr) > n0:
         return None
     if "std" in v and not v["std"] > 0:
         pr.add(f"{key}.std", f"must be > 0, got {v['std']!r}")
     if "low" in v and not v["low"] < v["high"]:
         pr.add(f"{key}.high", f"must be > low = {v['low']!r}, got {v['high']!r}")
-    if len(pr.items) > n0:
+    if len(pr) > n0:
         return None
     return Distribution(kind, tuple((k, float(v[k])) for k in required))
 
 
-def _unique_names(pr: _P, blocks, set_items) -> None:
+def _unique_names(pr: Collector, blocks, set_items) -> None:
     seen: dict = {}
     for block, names in blocks:
         for n in names:
@@ -579,11 +543,9 @@ def _unique_names(pr: _P, blocks, set_items) -> None:
                                                  "remove one")
 
 
-def _check_names(pr: _P, scenario: Scenario, blocks) -> None:
+def _check_names(pr: Collector, scenario: Scenario, blocks) -> None:
     """Every varied name must be one an override can have (instance, experiment key);
     FMU variable names are checked once the FMUs exist (before any member runs)."""
-    from ..cosim.scenario import apply_overrides
-
     for block, names in blocks:
         for n in names:
             problems, _ = apply_overrides(scenario_to_dict(scenario), [(n, 0)], pr.file, typed=True)
@@ -591,7 +553,7 @@ def _check_names(pr: _P, scenario: Scenario, blocks) -> None:
                 pr.add(f"parameters.{block}.{_q(n)}", q.message)
 
 
-def _metrics(pr: _P, table, scenario: Optional[Scenario], param_names: list) -> list:
+def _metrics(pr: Collector, table, scenario: Optional[Scenario], param_names: list) -> list:
     if not isinstance(table, dict):
         pr.add("metrics", "must be a table of NAME = {variable = \"instance.variable\", stat = ...}")
         return []
@@ -612,11 +574,8 @@ def _metrics(pr: _P, table, scenario: Optional[Scenario], param_names: list) -> 
         if metric is None:
             continue
         if recorded and metric.variable not in recorded:
-            import difflib
-
-            near = difflib.get_close_matches(metric.variable, sorted(recorded), n=2)
             pr.add(f"{key}.variable", f"{metric.variable!r} is not recorded by the scenario"
-                                      + (f" (did you mean {' or '.join(map(repr, near))}?)" if near else "")
+                                      + did_you_mean(metric.variable, sorted(recorded))
                                       + f"; recorded: {', '.join(scenario.record)}")
             continue
         if scenario is not None and metric.variable.split(".", 1)[0] not in [f.name for f in scenario.fmus]:
@@ -631,25 +590,19 @@ def _metrics(pr: _P, table, scenario: Optional[Scenario], param_names: list) -> 
     return out
 
 
-def _metric(pr: _P, key: str, name: str, m: dict) -> Optional[Metric]:
-    n0 = len(pr.items)
-    for k in m:
-        if k not in METRIC_KEYS:
-            pr.add(f"{key}.{k}", f"unknown key; allowed: {', '.join(METRIC_KEYS)}")
-    var = m.get("variable")
-    if not isinstance(var, str) or "." not in var.strip(".") :
-        pr.add(f"{key}.variable", "is required: \"instance.variable\"" if var is None else
-               f"must be \"instance.variable\", got {var!r}")
-    stat = m.get("stat")
-    if stat not in STATS:
-        pr.add(f"{key}.stat", "is required" if stat is None else f"must be one of {', '.join(STATS)}, got {stat!r}")
-    nums = {}
-    for k in ("time", "level", "from", "to", "limit"):
-        if k in m:
-            if not _finite(m[k]):
-                pr.add(f"{key}.{k}", f"must be a finite number, got {m[k]!r}")
-            else:
-                nums[k] = float(m[k])
+def _variable(v):
+    if not isinstance(v, str) or "." not in v.strip("."):
+        raise BadValue(f"must be \"instance.variable\", got {v!r}")
+    return v
+
+
+def _metric(pr: Collector, key: str, name: str, m: dict) -> Optional[Metric]:
+    n0 = len(pr)
+    t = Table(pr, m, key, Metric)
+    var = t.get("variable", _variable, missing="is required: \"instance.variable\"")
+    stat = t.get("stat", choice(STATS), missing="is required")
+    nums = {k: t.get(k, number()) for k in ("time", "level", "from", "to", "limit") if t.has(k)}
+    nums = {k: x for k, x in nums.items() if k not in t.bad}
     if stat == "at" and "time" not in m:
         pr.add(f"{key}.time", "is required for stat = \"at\" (the time [s] of the value)")
     if stat == "first_crossing" and "level" not in m:
@@ -660,15 +613,11 @@ def _metric(pr: _P, key: str, name: str, m: dict) -> Optional[Metric]:
             pr.add(f"{key}.{k}", f"applies to stat = {needs!r} only (this metric's stat is {stat!r})")
     if stat == "at" and ("from" in m or "to" in m):
         pr.add(key, "stat = \"at\" takes a time, not a window (from/to)")
-    direction = m.get("direction", "either")
-    if direction not in DIRECTIONS:
-        pr.add(f"{key}.direction", f"must be one of {', '.join(DIRECTIONS)}, got {direction!r}")
-    absolute = m.get("abs", False)
-    if not isinstance(absolute, bool):
-        pr.add(f"{key}.abs", f"must be true or false, got {absolute!r}")
+    direction = t.get("direction", choice(DIRECTIONS))
+    absolute = t.get("abs")
     if "from" in nums and "to" in nums and not nums["from"] < nums["to"]:
         pr.add(f"{key}.to", f"must be > from = {nums['from']:g}, got {nums['to']:g}")
-    if len(pr.items) > n0:
+    if len(pr) > n0:
         return None
     return Metric(name, var.strip(), stat, nums.get("time"), nums.get("level"), direction, absolute,
                   nums.get("from"), nums.get("to"), nums.get("limit"))

@@ -13,7 +13,6 @@ table before the dataclasses are built, so they are validated like the file.
 from __future__ import annotations
 
 import copy
-import difflib
 import math
 import numbers
 import re
@@ -28,7 +27,6 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 from ..orbit import R_EARTH
-from .errors import ConfigError, Problem
 from .model import (
     CENTRAL,
     CentralBeam,
@@ -45,7 +43,11 @@ from .model import (
     Spacecraft,
     SystemModes,
     Wheel,
+    tree_problems,
 )
+from .schema import (FROM_FIELD, SAME, BadValue, Builtins, Collector, ConfigError, Problem, Reported, Table, boolean,
+                     construct, describe, did_you_mean, integer, join, label, number, numbers_, override_items,
+                     parse_toml, parse_value, read_toml, string, table_keys, vector)
 
 __all__ = [
     "load_spacecraft",
@@ -63,27 +65,24 @@ DEFAULT_ORBIT_PERIOD = 5400.0
 # ---------------------------------------------------------------------------
 # allowed keys of every table (order = order in messages and docs)
 
-TOP_KEYS = ("name", "description", "orientation", "central", "members", "wheels", "points",
-            "orbit", "initial", "options", "system_modes", "loads", "environment", "actuators")
-SYSTEM_MODES_KEYS = ("stage", "count", "damping_ratio", "element_length", "axes", "initial_modes")
-CENTRAL_KEYS = ("mass", "inertia", "cm", "beam")
-BEAM_KEYS = ("length", "mass_per_length", "EI_y", "EI_z", "modes", "damping_ratio",
-             "initial_modes", "initial_tip")
-MEMBER_KEYS = ("name", "parent", "type", "length", "mass_per_length", "mass", "position", "axis",
-               "normal", "width", "thickness", "EI_y", "EI_z", "GJ", "EA", "polar_inertia_per_length", "modes",
-               "damping_ratio", "boundary", "joint", "deploy", "rigid_below",
-               "initial_modes", "initial_tip", "shape_functions")
-MODES_KEYS = ("y", "z", "torsion", "axial")
-BEAM_MODES_KEYS = ("y", "z")
-DIST_KEYS = ("values", "stations")
-JOINT_KEYS = ("type", "axis", "stiffness", "damping", "initial", "initial_rate")
-DEPLOY_KEYS = ("from", "to", "duration", "velocity", "start", "acceleration", "enabled")
-WHEEL_KEYS = ("name", "axis", "inertia", "speed", "mode")
-POINT_KEYS = ("name", "member", "position")
-ORBIT_KEYS = ("type", "period", "altitude", "a", "eccentricity", "true_anomaly", "body_radius")
+# the fields of the dataclass a table describes (model.py; TOML aliases as field metadata),
+# plus the keys that are another way to give a field
+TOP_KEYS = table_keys(Spacecraft)
+SYSTEM_MODES_KEYS = table_keys(SystemModes)
+CENTRAL_KEYS = table_keys(CentralBody)
+BEAM_KEYS = table_keys(CentralBeam)
+MEMBER_KEYS = table_keys(Member, extra=("mass",))          # mass [kg]: a uniform mass_per_length
+MODES_KEYS = table_keys(Modes)
+BEAM_MODES_KEYS = ("y", "z")                                # a central beam only bends
+DIST_KEYS = table_keys(Distribution)
+JOINT_KEYS = table_keys(Joint)
+DEPLOY_KEYS = table_keys(Profile, extra=("velocity",))     # velocity [m/s]: gives the duration
+WHEEL_KEYS = table_keys(Wheel)
+POINT_KEYS = table_keys(Point)
+ORBIT_KEYS = table_keys(OrbitSpec)
 ORBIT_SIZE_KEYS = ("period", "altitude", "a")
-INITIAL_KEYS = ("pitch", "roll", "yaw", "pitch_rate", "roll_rate", "yaw_rate")
-OPTIONS_KEYS = ("stiffening", "gravity", "quadrature")
+INITIAL_KEYS = table_keys(Initial)
+OPTIONS_KEYS = table_keys(Options)
 
 # member keys settable with ``<member>.<key>`` (tables have their own forms)
 MEMBER_OVERRIDE_KEYS = tuple(k for k in MEMBER_KEYS if k not in ("name", "modes", "joint", "deploy")) + (
@@ -98,27 +97,19 @@ def _data_dir():
     return resources.files("flexfmu").joinpath("data")
 
 
+#: the built-in descriptions (the one resolver of config.schema; the folder is looked up at
+#: each use, so that a test can point _data_dir elsewhere)
+BUILTIN = Builtins("spacecraft", plural="spacecraft", root=lambda: _data_dir())
+
+
 def builtin_names() -> list[str]:
     """Names of the built-in descriptions (``src/flexfmu/data/<name>.toml``)."""
-    try:
-        entries = list(_data_dir().iterdir())
-    except (FileNotFoundError, NotADirectoryError):
-        return []
-    return sorted(e.name[:-5] for e in entries if e.name.endswith(".toml") and e.is_file())
+    return BUILTIN.names()
 
 
 def builtin_path(name: str) -> Path:
     """Path of the built-in description ``name``; ConfigError if there is none."""
-    names = builtin_names()
-    if name not in names:
-        raise ConfigError(Problem("", f"unknown built-in spacecraft {name!r}; built-in names: "
-                                      f"{', '.join(names) if names else '(none installed)'}"))
-    return Path(str(_data_dir().joinpath(f"{name}.toml")))
-
-
-def _looks_like_path(source: str) -> bool:
-    return (source.endswith(".toml") or "/" in source or "\\" in source or source.startswith(".")
-            or Path(source).exists())
+    return BUILTIN.path(name)
 
 
 # ---------------------------------------------------------------------------
@@ -135,42 +126,18 @@ def load_spacecraft(source: Union[str, Path], overrides: Optional[Mapping[str, A
     listing every problem; a problem of an override itself (unknown or empty
     name, empty value) is keyed ``override NAME=VALUE``.
     """
+    path = BUILTIN.resolve(source)            # a built-in name, or a file path
     if isinstance(source, str) and source in builtin_names():
-        path = builtin_path(source)
-        text = _data_dir().joinpath(f"{source}.toml").read_text(encoding="utf-8")
-        return loads_spacecraft(text, file=str(path), overrides=overrides)
-    if isinstance(source, str) and not _looks_like_path(source):
-        names = builtin_names()
-        raise ConfigError(Problem("", f"unknown built-in spacecraft {source!r} (and no file of that name); "
-                                      f"built-in names: {', '.join(names) if names else '(none installed)'}"))
-    path = Path(source)
-    file = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(Problem("", f"file not found: {path}", file)) from None
-    except IsADirectoryError:
-        raise ConfigError(Problem("", f"is a directory, not a TOML file: {path}", file)) from None
-    except UnicodeDecodeError as e:
-        raise ConfigError(Problem("", f"not a UTF-8 text file: {e}", file)) from None
-    except OSError as e:
-        raise ConfigError(Problem("", f"cannot read {path}: {e.strerror or e}", file)) from None
-    return loads_spacecraft(text, file=file, overrides=overrides)
+        data = parse_toml(BUILTIN.text(source), str(path))
+    else:
+        data = read_toml(path, "spacecraft")
+    return _build_spacecraft(data, str(path), overrides)
 
 
 def loads_spacecraft(text: str, file: str = "<string>",
                      overrides: Optional[Mapping[str, Any]] = None) -> Spacecraft:
     """Build a spacecraft from TOML ``text``; ``file`` names it in messages."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        line = getattr(e, "lineno", None)
-        if line is None:
-            m = re.search(r"line (\d+)", str(e))
-            line = int(m.group(1)) if m else None
-        where = f"line {line}" if line is not None else ""
-        raise ConfigError(Problem(where, f"TOML syntax error: {e}", file)) from None
-    return _build_spacecraft(data, file, overrides)
+    return _build_spacecraft(parse_toml(text, file), file, overrides)
 
 
 def spacecraft_from_dict(d: Mapping[str, Any], file: str = "<dict>",
@@ -187,7 +154,7 @@ def variant_toml(source: Union[str, Path], overrides: Mapping[str, Any], name: s
     from .toml_write import dumps
 
     if isinstance(source, str) and source in builtin_names():
-        path, text = builtin_path(source), _data_dir().joinpath(f"{source}.toml").read_text(encoding="utf-8")
+        path, text = builtin_path(source), BUILTIN.text(source)
     else:
         path = Path(source)
         text = path.read_text(encoding="utf-8")
@@ -203,36 +170,6 @@ def variant_toml(source: Union[str, Path], overrides: Mapping[str, Any], name: s
 
 # ---------------------------------------------------------------------------
 # override values and names
-
-def parse_value(text: str) -> Any:
-    """Parse a command-line value: ``true``/``false`` -> bool, ``none`` -> None
-    (the key's default), integers, floats (``1e-3``), TOML arrays
-    (``[1, 0, 0]``), quoted strings, else the string itself."""
-    if not isinstance(text, str):
-        return text
-    t = text.strip()
-    low = t.lower()
-    if low == "true":
-        return True
-    if low == "false":
-        return False
-    if low in ("none", "null"):
-        return None
-    try:
-        return int(t)
-    except ValueError:
-        pass
-    try:
-        return float(t)
-    except ValueError:
-        pass
-    if t.startswith("[") or (len(t) >= 2 and t[0] == t[-1] and t[0] in "\"'"):
-        try:
-            return tomllib.loads(f"v = {t}")["v"]
-        except tomllib.TOMLDecodeError:
-            pass
-    return t
-
 
 def override_names(members: Optional[list[str]] = None) -> list[str]:
     """The possible override names (member names as ``<member>`` unless given)."""
@@ -364,51 +301,16 @@ def _apply_one(raw: dict, name: str, value: Any) -> tuple[list[str], list[str]]:
     return paths, created
 
 
-def _override_text(name: Any, value: Any) -> str:
-    """An override as typed: ``NAME=VALUE`` (a string value verbatim, others by repr)."""
-    return f"{name}={value if isinstance(value, str) else repr(value)}"
-
-
 def _apply_overrides(raw: dict, overrides: Mapping[str, Any], file: str):
     """Apply ``overrides`` (a mapping or a sequence of (name, value) pairs) to ``raw``.
     Returns (problems, notes); a problem of an override is keyed ``override NAME=VALUE``."""
     problems: list[Problem] = []
     notes: list[tuple[str, str]] = []  # (key path, note appended to problems there)
-    if isinstance(overrides, Mapping):
-        items = list(overrides.items())
-    else:
-        items = list(overrides)  # a sequence of (name, value) pairs
-    first: dict[str, str] = {}
-    for item in items:
-        if not (isinstance(item, (tuple, list)) and len(item) == 2):
-            problems.append(Problem("override", f"must be a (name, value) pair, got {item!r}", file))
-            continue
-        name, value = item
-        shown = _override_text(name, value)
-        key = f"override {shown}"
-        if not isinstance(name, str):
-            problems.append(Problem(key, f"an override name must be a string, got {_describe(name)}", file))
-            continue
-        name = name.strip()
-        if not name:
-            problems.append(Problem(key, "empty name (expected NAME=VALUE)", file))
-            continue
-        if isinstance(value, str) and not value.strip():
-            problems.append(Problem(key, f"empty value for {name!r} (give a value, or none for the key's default)",
-                                    file))
-            continue
-        if name in first:
-            problems.append(Problem(key, f"{name!r} is given twice (also {first[name]}); give each name once",
-                                    file))
-            continue
-        first[name] = shown
-        value = parse_value(value) if isinstance(value, str) else value
-        if isinstance(value, tuple):
-            value = list(value)
+    for name, value, shown in override_items(overrides, file, problems):
         try:
             paths, created = _apply_one(raw, name, value)
         except _BadOverride as e:
-            problems.append(Problem(key, str(e), file))
+            problems.append(Problem(f"override {shown}", str(e), file))
             continue
         for p in paths:
             notes.append((p, f"set by override {shown}"))
@@ -428,156 +330,62 @@ def _annotate(p: Problem, notes: list[tuple[str, str]]) -> Problem:
 # ---------------------------------------------------------------------------
 # typed reading of tables
 
-class _TypeProblem(Exception):
-    """A value of the wrong type (message says what was expected)."""
+_TypeProblem = BadValue  # a value of the wrong type (message says what was expected; config.schema)
 
 
-class _Reported(Exception):
-    """Problems were already recorded in the context."""
+_Reported = Reported     # problems were already recorded in the collector (config.schema)
+_REQUIRED = FROM_FIELD   # _Table.get without a default: the field's, else required
+_SAME = SAME
 
 
-_REQUIRED = object()
-_SAME = object()
-
-
-def _describe(v: Any) -> str:
-    if isinstance(v, bool):
-        return f"boolean {str(v).lower()}"
-    if isinstance(v, str):
-        return f"string {v!r}"
-    if isinstance(v, numbers.Number):
-        return f"number {v!r}"
-    if isinstance(v, (list, tuple)):
-        return f"array {list(v)!r}"
-    if isinstance(v, Mapping):
-        return "a table"
-    return f"{type(v).__name__} {v!r}"
-
-
-def _did_you_mean(name: str, known, n: int = 3) -> str:
-    """' (did you mean 'x'?)' for the closest known names, '' if none is close."""
-    close = difflib.get_close_matches(name, list(known), n=n, cutoff=0.6)
-    if not close:
-        low = {k.lower(): k for k in known}
-        close = [low[name.lower()]] if name.lower() in low else []
-    return f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
+_describe = describe          # the value as messages show it (config.schema)
+_did_you_mean = did_you_mean  # " (did you mean 'x'?)" (config.schema)
 
 
 def _is_number(v: Any) -> bool:
     return isinstance(v, numbers.Real) and not isinstance(v, bool)
 
 
-class _Ctx:
-    def __init__(self) -> None:
-        self.problems: list[Problem] = []
-
-    def add(self, key: str, message: str) -> None:
-        self.problems.append(Problem(key, message))
-
-    def extend(self, err: ConfigError, prefix: str, skip: frozenset = frozenset()) -> None:
-        for p in err.problems:
-            if p.key.split(".")[0] in skip:
-                continue  # caused by a substitute for a value already reported
-            self.problems.append(p.located(prefix))
+_Ctx = Collector  # the loader's problems: the one collector (config.schema); file added at the end
 
 
-def _join(prefix: str, key: str) -> str:
-    return f"{prefix}.{key}" if prefix else key
+_join = join      # "prefix.key" (config.schema)
+_label = label    # "members[1] (B2)" (config.schema)
 
 
-def _label(section: str, i: int, raw: Any) -> str:
-    name = raw.get("name") if isinstance(raw, Mapping) else None
-    return f"{section}[{i}] ({name})" if isinstance(name, str) and name else f"{section}[{i}]"
+class _Table(Table):
+    """A TOML table being read (config.schema's Table: unknown keys reported, typed values,
+    ``bad`` the keys whose checks are skipped); here a converter is called as
+    ``conv(value, ctx, path)``, so that a nested table reports under its key path."""
 
-
-class _Table:
-    """A TOML table being read: reports unknown keys, reads typed values and
-    remembers which keys were bad (``bad``) so dependent checks are skipped."""
-
-    def __init__(self, ctx: _Ctx, data: Any, path: str, allowed: tuple[str, ...]):
-        self.ctx, self.path = ctx, path
-        self.bad: set[str] = set()
+    def __init__(self, ctx: _Ctx, data: Any, path: str, allowed):
+        """``allowed``: the keys, or the dataclass whose fields they are (a key then read
+        without a default takes its field's default: the defaults live in model.py)."""
         if not isinstance(data, Mapping):
             raise _TypeProblem(f"must be a table, got {_describe(data)}")
-        self.data = data
-        for k in data:
-            if k not in allowed:
-                ctx.add(_join(path, str(k)), f"unknown key {k!r}{_did_you_mean(str(k), allowed)}; "
-                        f"allowed keys: {', '.join(allowed)}")
-
-    def key(self, k: str) -> str:
-        return _join(self.path, k)
-
-    def has(self, k: str) -> bool:
-        return self.data.get(k) is not None
+        cls = allowed if isinstance(allowed, type) else None
+        super().__init__(ctx, data, path, cls, keys=None if cls else allowed)
+        self.ctx = ctx
 
     def get(self, k: str, conv: Callable, default: Any = _REQUIRED, sub: Any = _SAME,
             missing: str = "missing required value") -> Any:
         """Value of ``k`` converted by ``conv(value, ctx, path)``; ``default`` if
         absent (required if no default).  On a problem, records it, marks ``k``
         bad and returns ``sub`` (a stand-in so construction can go on)."""
-        stand_in = (None if default is _REQUIRED else default) if sub is _SAME else sub
-        if not self.has(k):
-            if default is _REQUIRED:
-                self.ctx.add(self.key(k), missing)
-                self.bad.add(k)
-                return stand_in
-            return default
-        path = self.key(k)
-        n = len(self.ctx.problems)
-        try:
-            value = conv(self.data[k], self.ctx, path)
-            if len(self.ctx.problems) == n:
-                return value
-        except _TypeProblem as e:
-            self.ctx.add(path, str(e))
-        except ConfigError as e:
-            self.ctx.extend(e, path)
-        except _Reported:
-            pass
-        self.bad.add(k)
-        return stand_in
+        return super().get(k, lambda v: conv(v, self.ctx, self.key(k)), default, sub, missing)
 
 
-def _number(v, ctx=None, path=""):
-    if not _is_number(v):
-        raise _TypeProblem(f"must be a number, got {_describe(v)}")
-    if not math.isfinite(v):
-        raise _TypeProblem(f"must be a finite number, got {v!r}")
-    return float(v)
+def _typed(conv):
+    """A converter of config.schema (one for every kind of file) as the loader calls it."""
+    return lambda v, ctx=None, path="": conv(v)
 
 
-def _integer(v, ctx=None, path=""):
-    if not isinstance(v, numbers.Integral) or isinstance(v, bool):
-        raise _TypeProblem(f"must be an integer, got {_describe(v)}")
-    return int(v)
-
-
-def _boolean(v, ctx=None, path=""):
-    if not isinstance(v, bool):
-        raise _TypeProblem(f"must be true or false, got {_describe(v)}")
-    return v
-
-
-def _string(v, ctx=None, path=""):
-    if not isinstance(v, str):
-        raise _TypeProblem(f"must be a string, got {_describe(v)}")
-    return v
-
-
-def _numbers(v, ctx=None, path=""):
-    if not isinstance(v, (list, tuple)) or not all(_is_number(x) and math.isfinite(x) for x in v):
-        raise _TypeProblem(f"must be an array of finite numbers, got {_describe(v)}")
-    return tuple(float(x) for x in v)
+_number, _integer, _boolean, _string, _numbers = (_typed(c) for c in (number(), integer(), boolean, string(),
+                                                                      numbers_))
 
 
 def _vector(n: int, what: str):
-    def conv(v, ctx=None, path=""):
-        if not isinstance(v, (list, tuple)) or len(v) != n or not all(
-                _is_number(x) and math.isfinite(x) for x in v):
-            raise _TypeProblem(f"must be an array of {n} finite numbers {what}, got {_describe(v)}")
-        return tuple(float(x) for x in v)
-    return conv
+    return _typed(vector(n, what))
 
 
 _vec3 = _vector(3, "[x, y, z]")
@@ -615,26 +423,17 @@ def _modes(allowed: tuple[str, ...]):
     return conv
 
 
-def _construct(ctx: _Ctx, cls, path: str, kwargs: dict, bad: set[str]):
-    """``cls(**kwargs)``; its problems are recorded under ``path`` except
-    those about keys in ``bad`` (already reported; a stand-in was used).
-    Returns None if construction failed or any stand-in was used."""
-    try:
-        obj = cls(**kwargs)
-    except ConfigError as e:
-        ctx.extend(e, path, frozenset(bad))
-        return None
-    return None if bad else obj
+_construct = construct   # cls(**kwargs), its problems under the path but for the bad keys (config.schema)
 
 
 def _joint(v, ctx: _Ctx, path: str) -> Joint:
-    t = _Table(ctx, v, path, JOINT_KEYS)
+    t = _Table(ctx, v, path, Joint)
     if t.data.get("type", "fixed") == "fixed" and t.has("axis"):
         ctx.add(t.key("axis"), "applies to a hinge or slider; this joint is fixed (it would be ignored)")
         t.bad.add("axis")
-    kw = dict(type=t.get("type", _string, "fixed"), axis=t.get("axis", _vec3, (0.0, 0.0, 1.0)),
-              stiffness=t.get("stiffness", _number, 0.0), damping=t.get("damping", _number, 0.0),
-              initial=t.get("initial", _number, 0.0), initial_rate=t.get("initial_rate", _number, 0.0))
+    kw = dict(type=t.get("type", _string), axis=t.get("axis", _vec3), stiffness=t.get("stiffness", _number),
+              damping=t.get("damping", _number), initial=t.get("initial", _number),
+              initial_rate=t.get("initial_rate", _number))
     obj = _construct(ctx, Joint, path, kw, t.bad)
     if obj is None:
         raise _Reported
@@ -736,13 +535,16 @@ def _member(ctx: _Ctx, raw: Any, label: str) -> Optional[Member]:
         boundary=t.get("boundary", _string, "clamped"),
         joint=t.get("joint", _joint, Joint()),
         deploy=t.get("deploy", _profile, None),
+        stowage=t.get("stowage", _vec3, None),
         rigid_below=t.get("rigid_below", _number, 0.0),
         initial_modes=t.get("initial_modes", _numbers, ()),
         initial_tip=t.get("initial_tip", _vec2, (0.0, 0.0)),
         shape_functions=t.get("shape_functions", _string, "analytic"),
     )
     bad = set(t.bad)
-    if bad & {"length", "type", "rigid_below", "mass_per_length", "joint"}:
+    if bad & {"position", "length", "deploy"}:
+        bad.add("stowage")  # the channel and deploying-member checks used stand-ins
+    if bad & {"length", "type", "rigid_below", "mass_per_length", "joint", "stowage", "position"}:
         bad.add("deploy")  # the deployment checks used stand-ins
     if "type" in bad:
         bad |= {"width", "thickness", "modes", "initial_tip", "initial_modes"}  # checks that depend on the type
@@ -763,14 +565,12 @@ def _member(ctx: _Ctx, raw: Any, label: str) -> Optional[Member]:
 
 
 def _central_beam(v, ctx: _Ctx, path: str) -> CentralBeam:
-    t = _Table(ctx, v, path, BEAM_KEYS)
+    t = _Table(ctx, v, path, CentralBeam)
     kw = dict(length=t.get("length", _number, sub=math.inf),
               mass_per_length=t.get("mass_per_length", _distribution, sub=Distribution.uniform(0.0)),
-              EI_y=t.get("EI_y", _distribution, None), EI_z=t.get("EI_z", _distribution, None),
-              modes=t.get("modes", _modes(BEAM_MODES_KEYS), Modes()),
-              damping_ratio=t.get("damping_ratio", _number, 0.0),
-              initial_modes=t.get("initial_modes", _numbers, ()),
-              initial_tip=t.get("initial_tip", _vec2, (0.0, 0.0)))
+              EI_y=t.get("EI_y", _distribution), EI_z=t.get("EI_z", _distribution),
+              modes=t.get("modes", _modes(BEAM_MODES_KEYS)), damping_ratio=t.get("damping_ratio", _number),
+              initial_modes=t.get("initial_modes", _numbers), initial_tip=t.get("initial_tip", _vec2))
     bad = set(t.bad)
     if "modes" in bad:
         bad |= {"initial_modes", "EI_y", "EI_z"}
@@ -783,11 +583,10 @@ def _central_beam(v, ctx: _Ctx, path: str) -> CentralBeam:
 
 
 def _central(v, ctx: _Ctx, path: str) -> CentralBody:
-    t = _Table(ctx, v, path, CENTRAL_KEYS)
+    t = _Table(ctx, v, path, CentralBody)
     kw = dict(mass=t.get("mass", _number, sub=math.inf),
               inertia=t.get("inertia", _inertia6, sub=(1.0, 1.0, 1.0, 0.0, 0.0, 0.0)),
-              cm=t.get("cm", _vec3, (0.0, 0.0, 0.0)),
-              beam=t.get("beam", _central_beam, None))
+              cm=t.get("cm", _vec3), beam=t.get("beam", _central_beam))
     obj = _construct(ctx, CentralBody, path, kw, t.bad)
     if obj is None:
         raise _Reported
@@ -796,27 +595,27 @@ def _central(v, ctx: _Ctx, path: str) -> CentralBody:
 
 def _wheel(ctx: _Ctx, raw: Any, label: str) -> Optional[Wheel]:
     try:
-        t = _Table(ctx, raw, label, WHEEL_KEYS)
+        t = _Table(ctx, raw, label, Wheel)
     except _TypeProblem as e:
         ctx.add(label, f"each [[wheels]] entry {e}")
         return None
     n0 = len(ctx.problems)
     kw = dict(name=t.get("name", _string, sub="_"), axis=t.get("axis", _vec3, sub=(0.0, 0.0, 1.0)),
-              inertia=t.get("inertia", _number, sub=math.inf), speed=t.get("speed", _number, 0.0),
-              mode=t.get("mode", _string, "torque"))
+              inertia=t.get("inertia", _number, sub=math.inf), speed=t.get("speed", _number),
+              mode=t.get("mode", _string))
     obj = _construct(ctx, Wheel, label, kw, t.bad)
     return obj if len(ctx.problems) == n0 else None
 
 
 def _point(ctx: _Ctx, raw: Any, label: str) -> Optional[Point]:
     try:
-        t = _Table(ctx, raw, label, POINT_KEYS)
+        t = _Table(ctx, raw, label, Point)
     except _TypeProblem as e:
         ctx.add(label, f"each [[points]] entry {e}")
         return None
     n0 = len(ctx.problems)
-    kw = dict(name=t.get("name", _string, sub="_"), member=t.get("member", _string, CENTRAL),
-              position=t.get("position", _vec3, (0.0, 0.0, 0.0)))
+    kw = dict(name=t.get("name", _string, sub="_"), member=t.get("member", _string),
+              position=t.get("position", _vec3))
     obj = _construct(ctx, Point, label, kw, t.bad)
     return obj if len(ctx.problems) == n0 else None
 
@@ -853,8 +652,8 @@ def _orbit(v, ctx: _Ctx, path: str) -> OrbitSpec:
 
 
 def _initial(v, ctx: _Ctx, path: str) -> Initial:
-    t = _Table(ctx, v, path, INITIAL_KEYS)
-    obj = _construct(ctx, Initial, path, {k: t.get(k, _number, 0.0) for k in INITIAL_KEYS}, t.bad)
+    t = _Table(ctx, v, path, Initial)
+    obj = _construct(ctx, Initial, path, {k: t.get(k, _number) for k in INITIAL_KEYS}, t.bad)
     if obj is None:
         raise _Reported
     return obj
@@ -862,9 +661,9 @@ def _initial(v, ctx: _Ctx, path: str) -> Initial:
 
 def _options(system_modes: bool = False):
     def conv(v, ctx: _Ctx, path: str) -> Options:
-        t = _Table(ctx, v, path, OPTIONS_KEYS)
+        t = _Table(ctx, v, path, Options)
         kw = dict(stiffening=t.get("stiffening", _boolean, not system_modes),
-                  gravity=t.get("gravity", _boolean, True), quadrature=t.get("quadrature", _integer, 12))
+                  gravity=t.get("gravity", _boolean), quadrature=t.get("quadrature", _integer))
         if system_modes and kw["stiffening"] is True:
             ctx.add(t.key("stiffening"), "the system-mode method uses a linear displacement field: "
                     "set false or leave it out")
@@ -880,15 +679,13 @@ def _system_modes(file: str):
     base = None if file.startswith("<") else Path(file).parent
 
     def conv(v, ctx: _Ctx, path: str) -> SystemModes:
-        from ..fem.stages import StageError, load_stage_model, stage_names
+        from .stages import StageError, load_stage_model, stage_names
 
-        t = _Table(ctx, v, path, SYSTEM_MODES_KEYS)
+        t = _Table(ctx, v, path, SystemModes)
         stage = t.get("stage", _string, sub="_")
-        kw = dict(stage=stage, count=t.get("count", _integer, 20, sub=20),
-                  damping_ratio=t.get("damping_ratio", _number, 0.0),
-                  element_length=t.get("element_length", _number, None),
-                  axes=t.get("axes", _string, "structure"),
-                  initial_modes=t.get("initial_modes", _numbers, ()))
+        kw = dict(stage=stage, count=t.get("count", _integer), damping_ratio=t.get("damping_ratio", _number),
+                  element_length=t.get("element_length", _number), axes=t.get("axes", _string),
+                  initial_modes=t.get("initial_modes", _numbers))
         if "stage" not in t.bad and stage not in stage_names():
             cand = Path(stage)
             if not cand.is_absolute() and base is not None:
@@ -915,49 +712,22 @@ def _system_modes(file: str):
 
 
 def _array_of_tables(ctx: _Ctx, top: _Table, key: str) -> list:
-    v = top.data.get(key)
-    if v is None:
-        return []
-    if not isinstance(v, (list, tuple)):
-        ctx.add(key, f"must be an array of tables ([[{key}]]), got {_describe(v)}")
-        top.bad.add(key)
-        return []
-    return list(v)
+    return top.array(key)          # [] if absent; not an array: reported, key bad
 
 
 def _tree_problems(ctx: _Ctx, members: list, points: list, wheels: list,
                    m_labels: list[str], p_labels: list[str], w_labels: list[str]) -> None:
-    """The cross-member checks of :class:`Spacecraft` on the raw tables, for a
-    description whose sections did not all build (so Spacecraft cannot)."""
-    def field(raw, k):
+    """The cross-member checks of :class:`Spacecraft` (model.tree_problems) on the raw tables,
+    for a description whose sections did not all build (so Spacecraft cannot)."""
+    def field(raw, k, default=None):
+        if isinstance(raw, Mapping) and k not in raw:
+            return default
         v = raw.get(k) if isinstance(raw, Mapping) else None
         return v if isinstance(v, str) else None
 
-    names = [field(m, "name") for m in members]
-    known = {n for n in names if n} | {CENTRAL}
-    seen: set[str] = set()
-    for i, n in enumerate(names):
-        if n is None:
-            continue
-        if n in seen:
-            ctx.add(f"{m_labels[i]}.name", f"duplicate member name {n!r}")
-        seen.add(n)
-    for i, m in enumerate(members):
-        parent = field(m, "parent") if isinstance(m, Mapping) and "parent" in m else CENTRAL
-        if parent is not None and parent not in known:
-            ctx.add(f"{m_labels[i]}.parent", f"parent {parent!r} of {names[i]!r} does not exist "
-                    f"(known: {sorted(known)})")
-    wn = [field(w, "name") for w in wheels]
-    for i, n in enumerate(wn):
-        if n is not None and wn.count(n) > 1:
-            ctx.add(f"{w_labels[i]}.name", f"duplicate wheel name {n!r}")
-    pn = [field(p, "name") for p in points]
-    for i, p in enumerate(points):
-        if pn[i] is not None and pn.count(pn[i]) > 1:
-            ctx.add(f"{p_labels[i]}.name", f"duplicate point name {pn[i]!r} (its outputs would collide)")
-        mem = field(p, "member") if isinstance(p, Mapping) and "member" in p else CENTRAL
-        if mem is not None and mem not in known:
-            ctx.add(f"{p_labels[i]}.member", f"member {mem!r} does not exist")
+    tree_problems(ctx, [(field(m, "name"), field(m, "parent", CENTRAL)) for m in members],
+                  [field(w, "name") for w in wheels], [(field(p, "name"), field(p, "member", CENTRAL)) for p in points],
+                  m_labels, w_labels, p_labels)
 
 
 def _loads(ctx: _Ctx, raw: list) -> list:
@@ -985,6 +755,19 @@ def _env_loads(ctx: _Ctx, top: "_Table", table: str) -> list:
         except ConfigError as e:
             ctx.problems.extend(e.problems)
     return out
+
+
+def _control(ctx: _Ctx, top: "_Table"):
+    """The [control] table as a flexfmu.control.ControlSpec (problems under 'control'); None without it."""
+    if not top.has("control"):
+        return None
+    from ..control import control_from_mapping   # here: flexfmu.control imports the dynamics
+
+    try:
+        return control_from_mapping(top.data["control"], "control")
+    except ConfigError as e:
+        ctx.problems.extend(e.problems)
+        return None
 
 
 def _load_coordinates(ctx: _Ctx, spacecraft: Spacecraft) -> None:
@@ -1047,6 +830,7 @@ def _build_spacecraft(raw: Any, file: str, overrides: Optional[Mapping[str, Any]
     loads = _loads(ctx, _array_of_tables(ctx, top, "loads"))
     environment = _env_loads(ctx, top, "environment")
     actuators = _env_loads(ctx, top, "actuators")
+    control = _control(ctx, top)
     initial = top.get("initial", _initial, Initial())
     options = top.get("options", _options(top.has("system_modes")), Options(stiffening=not top.has("system_modes")))
 
@@ -1061,7 +845,8 @@ def _build_spacecraft(raw: Any, file: str, overrides: Optional[Mapping[str, Any]
                                     points=tuple(points), orbit=orbit, initial=initial, options=options,
                                     orientation=orientation, description=description,
                                     system_modes=system_modes, loads=tuple(loads),
-                                    environment=tuple(environment), actuators=tuple(actuators))
+                                    environment=tuple(environment), actuators=tuple(actuators),
+                                    control=control)
             _load_coordinates(ctx, spacecraft)
         except ConfigError as e:
             labels = {"members": m_labels, "wheels": w_labels, "points": p_labels}

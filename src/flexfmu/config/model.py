@@ -127,7 +127,7 @@ class Distribution:
     stations: tuple[float, ...] = ()
 
     def __post_init__(self):
-        c = Collector()
+        c = Collector(self)
         vals = self.values
         if not vals or not all(_finite(v) for v in vals):
             c.add("values", f"must be finite numbers, got {vals!r}")
@@ -180,7 +180,7 @@ class Modes:
     axial: int = 0
 
     def __post_init__(self):
-        c = Collector()
+        c = Collector(self)
         for k in ("y", "z", "torsion", "axial"):
             v = getattr(self, k)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0 or v > 12:
@@ -202,15 +202,15 @@ class Profile:
     change in ``duration`` [s].  Starts at ``start`` [s].
     """
 
-    from_length: float
-    to_length: float
+    from_length: float = field(metadata={"key": "from"})     # TOML keys deploy.from, deploy.to
+    to_length: float = field(metadata={"key": "to"})
     duration: float
     start: float = 0.0
     acceleration: Optional[float] = None
     enabled: bool = True
 
     def __post_init__(self):
-        c = Collector()
+        c = Collector(self)
         _positive(c, "from", self.from_length)
         _positive(c, "to", self.to_length)
         _positive(c, "duration", self.duration)
@@ -250,7 +250,7 @@ class Joint:
     initial_rate: float = 0.0
 
     def __post_init__(self):
-        c = Collector()
+        c = Collector(self)
         c.check(self.type in JOINT_TYPES, "type", f"must be one of {JOINT_TYPES}, got {self.type!r}")
         if _vec3(c, "axis", self.axis):
             c.check(math.hypot(*self.axis) > 0, "axis", "must not be zero")
@@ -273,8 +273,10 @@ class Member:
     """A member B_i (parent ``Bc``) or B_ij (parent another member).
 
     ``length`` is the full length [m] (for a deploying member the whole
-    material; the part not deployed is stowed inside the parent at the root,
-    where it is extruded along the member axis, see docs/model.md).
+    material; the part not deployed is stowed inside the parent at
+    ``stowage`` [m] (parent frame; None: at the root ``position``) and runs
+    through a straight channel from there to the root, where it is extruded
+    along the member axis, see docs/model.md).
     ``mass_per_length`` [kg/m]; ``EI_y``/``EI_z`` [N m^2] the flexural
     rigidity for deflection along member y / z; ``GJ`` [N m^2] torsional and
     ``EA`` [N] axial stiffness; ``width`` [m] of a plate or a rigid member
@@ -308,9 +310,10 @@ class Member:
     initial_modes: tuple[float, ...] = ()
     initial_tip: tuple[float, float] = (0.0, 0.0)
     shape_functions: str = "analytic"
+    stowage: Optional[tuple[float, float, float]] = None
 
     def __post_init__(self):
-        c = Collector()
+        c = Collector(self)
         c.check(self.shape_functions in ("analytic", "fe"), "shape_functions",
                 f"must be 'analytic' (uniform-beam eigenfunctions) or 'fe' (the member's own finite-element "
                 f"modes), got {self.shape_functions!r}")
@@ -378,10 +381,15 @@ class Member:
             if self.deploy is not None and _finite(self.deploy.from_length) and self.deploy.from_length > 0:
                 l0, what = self.deploy.from_length, "initial length deploy.from"
             _initial_shape_problems(c, self.modes, self.initial_modes, self.initial_tip, l0, what)
+        chan = self._stowage_problems(c)
         if self.deploy is not None and _finite(self.length):
             d = self.deploy
             for key, val in (("deploy.from", d.from_length), ("deploy.to", d.to_length)):
-                if val > self.length * (1 + 1e-12):
+                if chan > 0 and val > (self.length - chan) * (1 + 1e-12):
+                    c.add(key, f"{val} m exceeds the member's full length {self.length} m less the "
+                          f"{chan:.6g} m of it in the channel from stowage to position "
+                          f"(at most {self.length - chan:.6g} m can deploy)")
+                elif val > self.length * (1 + 1e-12):
                     c.add(key, f"{val} m exceeds the member's full length {self.length} m")
                 if flexible and val < self.rigid_below:
                     c.add(key, f"{val} m is below the rigid minimum rigid_below = {self.rigid_below} m "
@@ -394,6 +402,33 @@ class Member:
             if self.modes.torsion or self.modes.axial:
                 c.add("deploy", "a deploying member may have bending modes only")
         c.raise_if_any()
+
+    def _stowage_problems(self, c: Collector) -> float:
+        """Check ``stowage`` (deploying members only, a finite 3-vector); return the
+        channel length d = |position - stowage| [m] (0 without a stowage or when invalid)."""
+        if self.stowage is None:
+            return 0.0
+        if self.deploy is None:
+            c.add("stowage", "applies to deploying members only (where their stowed material sits); "
+                  "this member has no [deploy] table (it would be ignored)")
+            return 0.0
+        if not _vec3(c, "stowage", self.stowage) or not (
+                isinstance(self.position, (tuple, list)) and len(self.position) == 3
+                and all(_finite(x) for x in self.position)):
+            return 0.0
+        d = math.dist(self.stowage, self.position)
+        if not (_finite(self.length) and self.length > 0):
+            return 0.0                      # the length is reported; no bound relative to it
+        if d >= self.length:
+            c.add("stowage", f"is {d:.6g} m from the root position, not less than the member's full length "
+                  f"{self.length} m (the channel from stowage to root would hold all of the material)")
+            return 0.0
+        return d
+
+    def channel_length(self) -> float:
+        """d = |position - stowage| [m]: the straight channel from the stowed stack to the
+        root that always holds mu d of the material (0 when stowed at the root)."""
+        return 0.0 if self.stowage is None else math.dist(self.stowage, self.position)
 
     @property
     def flexible(self) -> bool:
@@ -429,7 +464,7 @@ class CentralBeam:
     initial_tip: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self):
-        c = Collector()
+        c = Collector(self)
         _positive(c, "length", self.length)
         c.check(self.modes.torsion == 0 and self.modes.axial == 0, "modes",
                 "the central beam has bending modes only (y, z)")
@@ -461,7 +496,7 @@ class CentralBody:
     beam: Optional[CentralBeam] = None
 
     def __post_init__(self):
-        c = Collector()
+        c = Collector(self)
         _positive(c, "mass", self.mass)
         _vec3(c, "cm", self.cm)
         I = self.inertia
@@ -499,7 +534,7 @@ class Wheel:
     mode: str = "torque"
 
     def __post_init__(self):
-        c = Collector()
+        c = Collector(self)
         c.check(isinstance(self.name, str) and self.name.replace("_", "").isalnum(), "name",
                 f"must be an identifier, got {self.name!r}")
         if _vec3(c, "axis", self.axis):
@@ -520,7 +555,7 @@ class Point:
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
-        c = Collector()
+        c = Collector(self)
         c.check(isinstance(self.name, str) and self.name.replace("_", "").isalnum(), "name",
                 f"must be an identifier, got {self.name!r}")
         _vec3(c, "position", self.position)
@@ -551,7 +586,7 @@ class OrbitSpec:
     type: str = "kepler"
 
     def __post_init__(self):
-        c = Collector()
+        c = Collector(self)
         if self.type == "free":
             for k in ("period", "altitude", "a", "body_radius"):
                 if getattr(self, k) is not None:
@@ -626,7 +661,7 @@ class Initial:
     yaw_rate: float = 0.0
 
     def __post_init__(self):
-        c = Collector()
+        c = Collector(self)
         for k in ("pitch", "roll", "yaw", "pitch_rate", "roll_rate", "yaw_rate"):
             c.check(_finite(getattr(self, k)), k, f"must be finite, got {getattr(self, k)!r}")
         c.raise_if_any()
@@ -643,7 +678,7 @@ class Options:
     quadrature: int = 12
 
     def __post_init__(self):
-        c = Collector()
+        c = Collector(self)
         c.check(isinstance(self.stiffening, bool), "stiffening", "must be true or false")
         c.check(isinstance(self.gravity, bool), "gravity", "must be true or false")
         c.check(isinstance(self.quadrature, int) and 4 <= self.quadrature <= 64, "quadrature",
@@ -672,7 +707,7 @@ class SystemModes:
     initial_modes: tuple[float, ...] = ()
 
     def __post_init__(self):
-        c = Collector()
+        c = Collector(self)
         c.check(isinstance(self.stage, str) and bool(self.stage), "stage",
                 f"must be a built-in stage name or a stage file path, got {self.stage!r}")
         c.check(isinstance(self.count, int) and not isinstance(self.count, bool) and 1 <= self.count <= 200,
@@ -686,6 +721,37 @@ class SystemModes:
                 self.count, int) and len(self.initial_modes) != self.count:
             c.add("initial_modes", f"needs {self.count} values (one per mode), got {len(self.initial_modes)}")
         c.raise_if_any()
+
+
+def tree_problems(c: Collector, members, wheels, points, member_keys=None, wheel_keys=None,
+                  point_keys=None) -> None:
+    """The cross-member checks on names, one function for the dataclasses (Spacecraft) and
+    the loader (raw tables of a description whose sections did not all build): duplicate
+    member, wheel and point names, a parent or a point's member that does not exist.
+    ``members``: (name, parent) per member; ``wheels``: names; ``points``: (name, member);
+    a None is a value already reported (skipped).  Keys ``members[i]...`` unless the
+    ``*_keys`` (one per entry, e.g. ``members[0] (B1)``) are given."""
+    mk = member_keys or [f"members[{i}]" for i in range(len(members))]
+    wk = wheel_keys or [f"wheels[{i}]" for i in range(len(wheels))]
+    pk = point_keys or [f"points[{i}]" for i in range(len(points))]
+    known = {n for n, _ in members if n is not None} | {CENTRAL}
+    seen: set[str] = set()
+    for i, (n, _) in enumerate(members):
+        if n is not None and n in seen:
+            c.add(f"{mk[i]}.name", f"duplicate member name {n!r}")
+        seen.add(n)
+    for i, (n, parent) in enumerate(members):
+        if parent is not None and parent not in known:
+            c.add(f"{mk[i]}.parent", f"parent {parent!r} of {n!r} does not exist (known: {sorted(known)})")
+    for i, n in enumerate(wheels):
+        if n is not None and wheels.count(n) > 1:
+            c.add(f"{wk[i]}.name", f"duplicate wheel name {n!r}")
+    names = [n for n, _ in points]
+    for i, (n, member) in enumerate(points):
+        if n is not None and names.count(n) > 1:
+            c.add(f"{pk[i]}.name", f"duplicate point name {n!r} (its outputs would collide)")
+        if member is not None and member not in known:
+            c.add(f"{pk[i]}.member", f"member {member!r} does not exist")
 
 
 @dataclass(frozen=True)
@@ -714,10 +780,15 @@ class Spacecraft:
     loads: tuple = ()
     environment: tuple = ()     # [[environment]]: flexfmu.loads.registry ENVIRONMENT descriptions (srp, drag, ...)
     actuators: tuple = ()       # [[actuators]]: flexfmu.loads.registry ACTUATORS descriptions (thruster)
+    control: Optional[object] = None   # [control]: flexfmu.control.ControlSpec, the law of flexfmu simulate
 
     def __post_init__(self):
-        c = Collector()
+        c = Collector(self)
         from ..loads.table import Load      # here: flexfmu.loads imports the dynamics, which import this module
+        from ..control import ControlSpec   # here too: flexfmu.control imports the dynamics
+
+        c.check(self.control is None or isinstance(self.control, ControlSpec), "control",
+                f"must be a flexfmu.control.ControlSpec or None, got {type(self.control).__name__}")
 
         object.__setattr__(self, "loads", tuple(self.loads))
         for i, ld in enumerate(self.loads):
@@ -734,19 +805,13 @@ class Spacecraft:
             c.check(self.orientation == "in-plane", "orientation", "must be 'in-plane' with [system_modes]")
             c.check(not self.options.stiffening, "options.stiffening",
                     "the system-mode method uses a linear displacement field: set false (the default)")
-        names = [m.name for m in self.members]
-        seen: set[str] = set()
-        for i, m in enumerate(self.members):
-            if m.name in seen:
-                c.add(f"members[{i}].name", f"duplicate member name {m.name!r}")
-            seen.add(m.name)
-        known = set(names) | {CENTRAL}
+        tree_problems(c, [(m.name, m.parent) for m in self.members], [w.name for w in self.wheels],
+                      [(p.name, p.member) for p in self.points])
+        known = {m.name for m in self.members} | {CENTRAL}
         by_name = {m.name: m for m in self.members}
         for i, m in enumerate(self.members):
             if m.parent not in known:
-                c.add(f"members[{i}].parent", f"parent {m.parent!r} of {m.name!r} does not exist "
-                      f"(known: {sorted(known)})")
-                continue
+                continue                                  # reported by tree_problems
             # cycle check: walk up the tree
             cur, hops = m, 0
             while cur.parent != CENTRAL and cur.parent in by_name and hops <= len(self.members):
@@ -763,16 +828,9 @@ class Spacecraft:
         for i, m in enumerate(self.members):
             if self._hangs_from_central(m, by_name):      # else: reported above (no parent, cycle)
                 self._on_elastic_line(c, f"members[{i}].position", m.parent, m.position, by_name)
-        wn = [w.name for w in self.wheels]
-        for i, w in enumerate(self.wheels):
-            if wn.count(w.name) > 1:
-                c.add(f"wheels[{i}].name", f"duplicate wheel name {w.name!r}")
-        pn = [p.name for p in self.points]
         for i, p in enumerate(self.points):
-            if pn.count(p.name) > 1:
-                c.add(f"points[{i}].name", f"duplicate point name {p.name!r} (its outputs would collide)")
             if p.member not in known:
-                c.add(f"points[{i}].member", f"member {p.member!r} does not exist")
+                pass                                      # reported by tree_problems
             elif p.member in by_name and by_name[p.member].deploy is not None:
                 c.add(f"points[{i}].member", f"{p.member!r} deploys: points on a deploying member are not "
                       "supported (their geometry would stay at the initial length)")
@@ -820,7 +878,7 @@ class Spacecraft:
 
     def total_mass(self) -> float:
         if self.central is None:
-            from ..fem.stages import load_stage
+            from .stages import load_stage
 
             return _stage_mass(load_stage(self.system_modes.stage))
         beam = self.central.beam
@@ -841,5 +899,5 @@ def _stage_mass(structure) -> float:
 __all__ = [
     "SystemModes", "SYSTEM_MODE_AXES",
     "CENTRAL", "ConfigError", "Distribution", "Modes", "Profile", "Joint", "Member", "CentralBeam",
-    "CentralBody", "Wheel", "Point", "OrbitSpec", "Initial", "Options", "Spacecraft",
+    "CentralBody", "Wheel", "Point", "OrbitSpec", "Initial", "Options", "Spacecraft", "tree_problems",
 ]

@@ -73,83 +73,225 @@ class RunSummary:
     data: Optional[np.ndarray] = None
 
 
+def fmu_folder(fmu_dir, kind: str) -> Path:
+    """Where the built-in FMUs of ``kind`` are kept under ``fmu_dir`` (``--fmus``): the native ones
+    in ``fmu_dir/native/`` (as ``flexfmu build`` writes them), the pythonfmu ones in ``fmu_dir``
+    (as ``flexfmu build --python``): the two kinds never replace each other's files."""
+    return Path(fmu_dir) / "native" if kind == "native" else Path(fmu_dir)
+
+
 def resolve_fmu(source: str, scenario_dir: Path, fmu_dir: Path, rebuild: bool = False,
-                overrides: Optional[dict] = None) -> Path:
+                overrides: Optional[dict] = None, *, kind: Optional[str] = None,
+                spacecraft: Optional[tuple] = None) -> Path:
     """Path of the FMU for a scenario's ``fmu`` entry, building a built-in one
-    into ``fmu_dir`` when it is missing (or ``rebuild``); with ``overrides``, a
-    spacecraft variant ``<source>-<hash>.fmu`` built from the overridden description."""
+    into ``fmu_folder(fmu_dir, kind)`` when it is missing, stale (other flexfmu sources or
+    another description) or ``rebuild``; with ``overrides``, a spacecraft variant
+    ``<source>_<hash>.fmu`` built from the overridden description.  ``kind``: ``"native"``
+    (compiled C), ``"python"`` (pythonfmu) or None: native when a C compiler is present.
+    ``spacecraft``: for ``controller``, the ``(fmu, overrides)`` of the spacecraft it measures
+    (:func:`controlled_spacecraft`; default the built-in sfu)."""
     from ..config import builtin_names
+    from ..fmi.build import fmu_kind_of
 
+    kind = fmu_kind_of(kind)
     if overrides:
-        return _variant(source, scenario_dir, fmu_dir, rebuild, overrides)
-
+        return _variant(source, scenario_dir, fmu_dir, rebuild, overrides, kind)
     if source.endswith(".fmu"):
         p = Path(source)
         p = p if p.is_absolute() else scenario_dir / p
         if not p.is_file():
             raise ConfigError(Problem("fmus", f"no FMU file {str(p)!r}"))
         return p
-    from ..fmi import build as fb
-
-    from ..config import builtin_path
-
+    out = fmu_folder(fmu_dir, kind)
     if source == "orbit":
-        target = fmu_dir / "orbit.fmu"
-        return target if _reusable(target, rebuild) else fb.build_orbit_fmu(fmu_dir)
+        return _built_in_orbit(out, rebuild, kind)
     if source == "controller":
-        target = fmu_dir / "controller.fmu"
-        sfu_text = builtin_path("sfu").read_text(encoding="utf-8")
-        return target if _reusable(target, rebuild, sfu_text) else fb.build_controller_fmu(fmu_dir)
+        return _controller(out, scenario_dir, fmu_dir, rebuild, kind, spacecraft or ("sfu", {}))
     if source in builtin_names():
-        target = fmu_dir / f"{source}.fmu"
-        text = builtin_path(source).read_text(encoding="utf-8")
-        return target if _reusable(target, rebuild, text) else fb.build_spacecraft_fmu(source, fmu_dir)
+        return _built_in_spacecraft(source, out, rebuild, kind)
     p = Path(source)
     p = p if p.is_absolute() else scenario_dir / p
     if p.suffix == ".toml" and p.is_file():
-        return fb.build_spacecraft_fmu(p, fmu_dir)
+        return _build_spacecraft(p, out, kind)
     raise ConfigError(Problem("fmus", f"{source!r} is neither a built-in FMU ({builtin_names() + list(BUILTIN_NON_SPACECRAFT)}) "
                                       "nor an existing .fmu or spacecraft .toml file"))
 
 
-def _reusable(target: Path, rebuild: bool, toml_text: Optional[str] = None) -> bool:
+def _build_spacecraft(source, out: Path, kind: str) -> Path:
+    """A spacecraft FMU of ``kind`` from a built-in name or a TOML path into ``out``; a
+    description the native build cannot take is a ConfigError that names ``--python``."""
+    from ..fmi import build as fb
+
+    if kind == "python":
+        return fb.build_spacecraft_fmu(source, out)
+    from ..fmi.native_build import build_native_fmu
+
+    return _native(build_native_fmu, source, out)
+
+
+def _native(build, source, *args) -> Path:
+    """``build(source, *args)``, a native FMU builder; its NativeBuildError (no compiler, a
+    description the native FMU cannot take) as a ConfigError that names ``--python``."""
+    from ..fmi.native_build import NativeBuildError
+
+    try:
+        return build(source, *args)
+    except NativeBuildError as e:
+        raise ConfigError(Problem("fmus", f"{source}: the native FMU cannot be built: {e} "
+                                          "(flexfmu run --python runs the pythonfmu FMUs)")) from None
+
+
+def _built_in_spacecraft(name: str, out: Path, rebuild: bool, kind: str) -> Path:
+    from ..config import builtin_path
+
+    text = builtin_path(name).read_text(encoding="utf-8")
+    target = out / f"{_ident_of(name)}.fmu"
+    return target if _reusable(target, rebuild, _is_current(kind, "spacecraft", text)) \
+        else _build_spacecraft(name, out, kind)
+
+
+def _built_in_orbit(out: Path, rebuild: bool, kind: str) -> Path:
+    from ..fmi import build as fb
+
+    target = out / "orbit.fmu"
+    if _reusable(target, rebuild, _is_current(kind, "orbit", None)):
+        return target
+    if kind == "python":
+        return fb.build_orbit_fmu(out)
+    from ..fmi.native_small import build_native_orbit_fmu
+
+    return _native(lambda _, folder: build_native_orbit_fmu(folder), "orbit", out)
+
+
+def _controller(out: Path, scenario_dir: Path, fmu_dir: Path, rebuild: bool, kind: str, spacecraft: tuple) -> Path:
+    """The controller FMU for the spacecraft ``(fmu, overrides)`` it measures: ``controller.fmu``
+    for the built-in sfu, else ``<spacecraft>_controller.fmu`` (a variant's name for overrides);
+    its LQR gain is designed on that spacecraft's linear model."""
+    from ..config import builtin_names, builtin_path, loads_spacecraft
+    from ..fmi import build as fb
+
+    source, overrides = spacecraft
+    given = Path(source) if Path(source).is_absolute() else scenario_dir / source
+    if overrides:
+        path = _variant_toml(source, scenario_dir, fmu_dir, overrides)[1]
+        text = path.read_text(encoding="utf-8")
+    elif source in builtin_names():
+        path = source
+        text = builtin_path(source).read_text(encoding="utf-8")
+    elif source.endswith(".toml") and given.is_file():
+        path = given
+        text = path.read_text(encoding="utf-8")
+    else:
+        raise ConfigError(Problem("fmus", f"the controller is built for the spacecraft it measures, {source!r}, "
+                                          "which is no built-in spacecraft or .toml description: give the "
+                                          "controller as an .fmu file too"))
+    ident = fb._ident(loads_spacecraft(text, file=str(path)).name)
+    target = out / ("controller.fmu" if str(path) == "sfu" else f"{ident}_controller.fmu")
+    if _reusable(target, rebuild, _is_current(kind, "controller", text)):
+        return target
+    if kind == "python":
+        return fb.build_controller_fmu(out, path)
+    from ..fmi.native_small import build_native_controller_fmu
+
+    return _native(lambda craft, folder: build_native_controller_fmu(folder, craft), path, out)
+
+
+def _ident_of(name: str) -> str:
+    from ..fmi.build import _ident
+
+    return _ident(name)
+
+
+def _is_current(kind: str, what: str, toml_text: Optional[str]) -> Callable[[Path], bool]:
+    """The check that an existing FMU of ``kind`` (native or python) and ``what`` (spacecraft,
+    orbit, controller) was built by these flexfmu sources from ``toml_text``."""
+    if kind == "python":
+        from ..fmi.build import fmu_is_current
+
+        return lambda target: fmu_is_current(target, toml_text)
+    if what == "spacecraft":
+        from ..fmi.native_build import native_fmu_is_current
+
+        return lambda target: native_fmu_is_current(target, toml_text)
+    from ..fmi.native_small import native_small_is_current
+
+    return lambda target: native_small_is_current(target, what, toml_text)
+
+
+def _reusable(target: Path, rebuild: bool, current: Callable[[Path], bool]) -> bool:
     """An existing FMU is reused unless asked to rebuild or built from other flexfmu
     sources (or another description): a stale FMU would run old physics silently."""
-    from ..fmi.build import fmu_is_current
-
     if rebuild or not target.is_file():
         return False
-    if fmu_is_current(target, toml_text):
+    if current(target):
         return True
     print(f"flexfmu: rebuilding {target} (built from other flexfmu sources or another description)",
           file=sys.stderr)
     return False
 
 
-def _variant(source: str, scenario_dir: Path, fmu_dir: Path, rebuild: bool, overrides: dict) -> Path:
+def _variant_toml(source: str, scenario_dir: Path, fmu_dir: Path, overrides: dict) -> tuple[str, Path]:
+    """(name, path) of the overridden description of the spacecraft ``source``, written to
+    ``fmu_dir/variants/<name>.toml``; ``name`` is ``<source>_<hash of the overrides>``."""
     import hashlib
 
     from ..config import builtin_names
     from ..config.loader import variant_toml
-    from ..fmi import build as fb
 
     base = source if source in builtin_names() else str(scenario_dir / source)
     if source not in builtin_names() and not Path(base).is_file():
         raise ConfigError(Problem("fmus", f"overrides need a spacecraft (built-in or .toml), got {source!r}"))
     digest = hashlib.sha1(repr(sorted((k, repr(v)) for k, v in overrides.items())).encode()).hexdigest()[:8]
     name = f"{Path(source).stem}_{digest}"
-    target = fmu_dir / f"{name}.fmu"
-    if _reusable(target, rebuild):           # the name's digest covers the overrides
-        return target
     try:
         text = variant_toml(base, overrides, name)
     except ConfigError as e:               # keyed under "overrides" (the caller adds the instance)
         raise ConfigError([Problem("overrides" + (f": {p.key}" if p.key else ""), p.message, p.file)
                            for p in e.problems]) from None
-    vdir = fmu_dir / "variants"
+    vdir = Path(fmu_dir) / "variants"
     vdir.mkdir(parents=True, exist_ok=True)
-    (vdir / f"{name}.toml").write_text(text)
-    return fb.build_spacecraft_fmu(vdir / f"{name}.toml", fmu_dir)
+    path = vdir / f"{name}.toml"
+    if not path.is_file() or path.read_text(encoding="utf-8") != text:
+        path.write_text(text, encoding="utf-8")
+    return name, path
+
+
+def _variant(source: str, scenario_dir: Path, fmu_dir: Path, rebuild: bool, overrides: dict, kind: str) -> Path:
+    name, path = _variant_toml(source, scenario_dir, fmu_dir, overrides)
+    out = fmu_folder(fmu_dir, kind)
+    target = out / f"{_ident_of(name)}.fmu"
+    # checked against the variant's description as written now: a changed base description
+    # (or flexfmu source) rebuilds it, although the name's digest covers only the overrides
+    if _reusable(target, rebuild, _is_current(kind, "spacecraft", path.read_text(encoding="utf-8"))):
+        return target
+    return _build_spacecraft(path, out, kind)
+
+
+def controlled_spacecraft(scenario: Scenario, index: int) -> Optional[tuple]:
+    """The ``(fmu, overrides)`` of the spacecraft the controller ``scenario.fmus[index]``
+    measures: the one instance (other than an orbit or controller) connected to it, either
+    way; with none connected, the scenario's only spacecraft; None when there is no spacecraft
+    (the controller's default, sfu).  ConfigError when it is connected to two different ones."""
+    fmus = scenario.fmus
+    me = fmus[index].name
+    others = {f.name: f for f in fmus if f.fmu not in BUILTIN_NON_SPACECRAFT and f.name != me}
+    linked = []
+    for a, b in scenario.connections:
+        # the instance before the first dot; a malformed connection is the master's to report
+        ia, ib = str(a).partition(".")[0], str(b).partition(".")[0]
+        for mine, other in ((ia, ib), (ib, ia)):
+            if mine == me and other in others and other not in linked:
+                linked.append(other)
+    pool = linked or list(others)
+    kinds = {(others[n].fmu, repr(sorted(others[n].overrides.items()))) for n in pool}
+    if len(kinds) > 1 and linked:
+        raise ConfigError(Problem("fmus", "the controller is built for one spacecraft, and it is connected to "
+                                          + ", ".join(f"{n} ({others[n].fmu})" for n in linked)
+                                          + ": give each spacecraft its own controller instance"))
+    if len(kinds) != 1:
+        return None
+    f = others[pool[0]]
+    return f.fmu, dict(f.overrides)
 
 
 def orbit_period_of(scenario: Scenario) -> Optional[float]:
@@ -298,25 +440,28 @@ def _port_problems(scenario: Scenario, units: dict, record: list) -> list[Proble
 
 def run_scenario(scenario: Scenario, out_dir, fmu_dir="fmus", progress: Optional[Callable[[float], None]] = None,
                  rebuild: bool = False, stop_time: Optional[float] = None, plots: bool = True,
-                 overwrite: bool = False, results_format: Optional[str] = None) -> RunSummary:
+                 overwrite: bool = False, results_format: Optional[str] = None,
+                 fmu_kind: Optional[str] = None) -> RunSummary:
     """Run ``scenario``; ``stop_time`` [s] overrides the scenario's (shortened runs);
     ``plots=False`` writes results and summary only (batches); ``overwrite`` lets
     the run replace another run's files in ``out_dir``.  Bad input raises
     ConfigError before any step (and, for times and the folder, before any FMU is
     built); a run that fails, tumbles or is interrupted returns its verdict.
-    ``results_format`` (``--format``, :mod:`flexfmu.exchange.results`) adds that file."""
+    ``results_format`` (``--format``, :mod:`flexfmu.exchange.results`) adds that file.
+    ``fmu_kind``: the built-in FMUs' kind, ``"native"``, ``"python"`` or None (native when a C
+    compiler is present; :func:`resolve_fmu`)."""
     from ..outdir import prepare_output
 
     _times(scenario, stop_time)                  # before the folder is touched
     with prepare_output(out_dir, kind="run", overwrite=overwrite) as out:
         return run_in_folder(scenario, out, fmu_dir, progress, rebuild, stop_time, plots,
-                             results_format=results_format)
+                             results_format=results_format, fmu_kind=fmu_kind)
 
 
 def run_in_folder(scenario: Scenario, out, fmu_dir="fmus", progress: Optional[Callable[[float], None]] = None,
                   rebuild: bool = False, stop_time: Optional[float] = None, plots: bool = True,
                   fmu_paths: Optional[dict] = None, unzip_dirs: Optional[dict] = None,
-                  results_format: Optional[str] = None) -> RunSummary:
+                  results_format: Optional[str] = None, fmu_kind: Optional[str] = None) -> RunSummary:
     """:func:`run_scenario` into an already prepared and locked
     :class:`~flexfmu.outdir.OutputFolder` ``out`` (a batch member declares its own
     files beside the run's).  ``fmu_paths`` maps instance names to FMU files
@@ -325,7 +470,7 @@ def run_in_folder(scenario: Scenario, out, fmu_dir="fmus", progress: Optional[Ca
     instance names to folders where their FMU is already extracted (kept by the
     caller: a batch worker extracts each FMU once for all its members)."""
     period, T = _times(scenario, stop_time)
-    master = _start(scenario, Path(fmu_dir), rebuild, T, fmu_paths, unzip_dirs)
+    master = _start(scenario, Path(fmu_dir), rebuild, T, fmu_paths, unzip_dirs, fmu_kind)
     stream = ResultsStream(out.record("results.csv"), master.recording.names)
     master.recording.sink = stream.append
     wall = _drive(master, progress, stream.close)
@@ -333,11 +478,12 @@ def run_in_folder(scenario: Scenario, out, fmu_dir="fmus", progress: Optional[Ca
 
 
 def run_in_memory(scenario: Scenario, fmu_dir="fmus", progress: Optional[Callable[[float], None]] = None,
-                  rebuild: bool = False, stop_time: Optional[float] = None) -> RunSummary:
+                  rebuild: bool = False, stop_time: Optional[float] = None,
+                  fmu_kind: Optional[str] = None) -> RunSummary:
     """:func:`run_scenario` without an output folder: the recording and the summary
     are returned (``path`` None); nothing is written but missing FMUs into ``fmu_dir``."""
     period, T = _times(scenario, stop_time)
-    master = _start(scenario, Path(fmu_dir), rebuild, T)
+    master = _start(scenario, Path(fmu_dir), rebuild, T, kind=fmu_kind)
     wall = _drive(master, progress)
     summary = _summary(scenario, master, T, period, wall)
     return RunSummary(summary["verdict"], master.message, None, summary, _structured(master.recording))
@@ -345,7 +491,8 @@ def run_in_memory(scenario: Scenario, fmu_dir="fmus", progress: Optional[Callabl
 
 def run(scenario, overrides=None, *, stop_time: Optional[float] = None, out=None, fmus=None,
         plots: bool = False, overwrite: bool = False, rebuild: bool = False,
-        progress: Optional[Callable[[float], None]] = None, results_format: Optional[str] = None) -> RunSummary:
+        progress: Optional[Callable[[float], None]] = None, results_format: Optional[str] = None,
+        fmu_kind: Optional[str] = None) -> RunSummary:
     """Run a scenario (a TOML path or a :class:`Scenario`) with ``overrides`` (a mapping,
     (name, value) pairs or ``"NAME=VALUE"`` strings; the names of ``flexfmu run --set``)
     and return a :class:`RunSummary` whose ``data`` is the recording (structured array,
@@ -357,7 +504,9 @@ def run(scenario, overrides=None, *, stop_time: Optional[float] = None, out=None
     Bad input raises ConfigError naming file, key and override; a run that fails,
     tumbles or is interrupted returns its verdict.  ``results_format`` (with ``out``):
     csv, parquet, mat or h5, as ``--format``; an ``.ssp`` file is imported and run
-    (:func:`flexfmu.exchange.ssp_run.run_ssp`; docs/exchange.md)."""
+    (:func:`flexfmu.exchange.ssp_run.run_ssp`; docs/exchange.md).  ``fmu_kind``: ``"native"``
+    (compiled C, no Python at run time), ``"python"`` (pythonfmu) or None: native when a C
+    compiler is present."""
     if results_format is not None:
         from ..exchange.results import check_format
 
@@ -371,8 +520,8 @@ def run(scenario, overrides=None, *, stop_time: Optional[float] = None, out=None
     sc = with_overrides(sc, override_pairs(overrides))
     fmu_dir = default_fmu_dir() if fmus is None else Path(fmus)
     if out is None:
-        return run_in_memory(sc, fmu_dir, progress, rebuild, stop_time)
-    return run_scenario(sc, out, fmu_dir, progress, rebuild, stop_time, plots, overwrite, results_format)
+        return run_in_memory(sc, fmu_dir, progress, rebuild, stop_time, fmu_kind)
+    return run_scenario(sc, out, fmu_dir, progress, rebuild, stop_time, plots, overwrite, results_format, fmu_kind)
 
 
 def override_pairs(overrides) -> list:
@@ -418,10 +567,10 @@ def _times(scenario: Scenario, stop_time) -> tuple[Optional[float], float]:
 
 
 def _start(scenario: Scenario, fmu_dir: Path, rebuild: bool, T: float, fmu_paths: Optional[dict] = None,
-           unzip_dirs: Optional[dict] = None):
+           unzip_dirs: Optional[dict] = None, kind: Optional[str] = None):
     """The units loaded and checked, and a master over them (not yet initialized)."""
     with _noted(scenario):
-        units = _load_units(scenario, fmu_dir, rebuild, fmu_paths, unzip_dirs)
+        units = _load_units(scenario, fmu_dir, rebuild, fmu_paths, unzip_dirs, kind)
         try:
             return _make_master(scenario, units, T)
         except BaseException:
@@ -451,9 +600,20 @@ def _structured(recording) -> np.ndarray:
     return data
 
 
-def _load_units(scenario: Scenario, fmu_dir: Path, rebuild: bool, fmu_paths: Optional[dict] = None,
-                unzip_dirs: Optional[dict] = None) -> dict:
-    """FMU units of the scenario, every name and value checked; ConfigError otherwise."""
+def resolve_entry(scenario: Scenario, index: int, fmu_dir: Path, rebuild: bool = False,
+                  kind: Optional[str] = None) -> Path:
+    """:func:`resolve_fmu` of ``scenario.fmus[index]``, a controller built for the spacecraft it
+    measures (:func:`controlled_spacecraft`)."""
+    f = scenario.fmus[index]
+    measured = controlled_spacecraft(scenario, index) if f.fmu == "controller" else None
+    return resolve_fmu(f.fmu, scenario.directory, fmu_dir, rebuild, f.overrides, kind=kind, spacecraft=measured)
+
+
+def scenario_fmus(scenario: Scenario, fmu_dir: Path, rebuild: bool = False, kind: Optional[str] = None,
+                  fmu_paths: Optional[dict] = None) -> dict:
+    """{instance: FMU path} of the scenario's FMUs (:func:`resolve_fmu`, each controller built for
+    the spacecraft it measures); ``fmu_paths`` are taken as they are.  ConfigError naming
+    ``fmus[i] (instance)`` for every entry that cannot be resolved."""
     problems: list[Problem] = []
     paths = {}
     for i, f in enumerate(scenario.fmus):
@@ -461,12 +621,20 @@ def _load_units(scenario: Scenario, fmu_dir: Path, rebuild: bool, fmu_paths: Opt
             paths[f.name] = Path(fmu_paths[f.name])
             continue
         try:
-            paths[f.name] = resolve_fmu(f.fmu, scenario.directory, fmu_dir, rebuild, f.overrides)
+            paths[f.name] = resolve_entry(scenario, i, fmu_dir, rebuild, kind)
         except ConfigError as e:          # an override's problem keeps its key ("overrides: NAME")
             problems += [Problem(f"fmus[{i}] ({f.name})" + (f".{p.key}" if p.key.startswith("overrides") else ""),
                                  p.message, scenario.file) for p in e.problems]
     if problems:
         raise ConfigError(problems)
+    return paths
+
+
+def _load_units(scenario: Scenario, fmu_dir: Path, rebuild: bool, fmu_paths: Optional[dict] = None,
+                unzip_dirs: Optional[dict] = None, kind: Optional[str] = None) -> dict:
+    """FMU units of the scenario, every name and value checked; ConfigError otherwise."""
+    paths = scenario_fmus(scenario, fmu_dir, rebuild, kind, fmu_paths)
+    problems: list[Problem] = []
     units = {}
     try:
         for i, f in enumerate(scenario.fmus):

@@ -7,7 +7,7 @@ naming the file and the key.
 
 Overrides (``flexfmu run SCENARIO --set NAME=VALUE``, batch members) use the
 grammar of ``flexfmu simulate --set`` (values parsed by
-:func:`flexfmu.config.loader.parse_value`; ``none`` removes the key) with
+:func:`flexfmu.config.schema.parse_value`; ``none`` removes the key) with
 these names:
 
 * ``INSTANCE.PARAMETER`` -- a start value of an FMU variable
@@ -27,21 +27,15 @@ override itself (unknown or empty name, empty value, given twice) is keyed
 from __future__ import annotations
 
 import copy
-import difflib
-import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Optional
 
-from ..config.errors import ConfigError, Problem
-from .master import STOP_VERDICTS, Adaptive
+from ..config.schema import (BadValue, Collector, ConfigError, Problem, Table, choice, did_you_mean,
+                             dotted, integer, number, override_items, read_toml, string, table_keys)
+from .master import ALGORITHMS, STOP_VERDICTS, Adaptive
 
-try:  # Python 3.11+
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover
-    import tomli as tomllib
-
-ALGORITHM_NAMES = ("gauss-seidel", "jacobi")
+ALGORITHM_NAMES = tuple(ALGORITHMS)      # the master's algorithms, by their scenario names
 
 
 @dataclass(frozen=True)
@@ -62,9 +56,24 @@ class FMUSpec:
 
 @dataclass(frozen=True)
 class StopSpec:
+    """A ``[[stop]]`` condition: the run stops with ``verdict`` when |``variable``| exceeds ``limit``."""
+
     variable: str
     limit: float
     verdict: str = "tumbled"
+
+
+@dataclass(frozen=True)
+class ConnectionSpec:
+    """A ``[[connections]]`` entry (the schema of the table; a Scenario holds (from, to) pairs)."""
+
+    from_: str = field(metadata={"key": "from"})
+    to: str
+
+
+# TOML layout: metadata "table" puts a field in a sub-table, "key" renames it, "toml" False
+# leaves it out of the file (the reader derives the allowed keys from these fields)
+_EXPERIMENT = {"table": "experiment"}
 
 
 @dataclass(frozen=True)
@@ -73,98 +82,35 @@ class Scenario:
     description: str
     fmus: tuple
     connections: tuple            # (from, to) strings "instance.variable"
-    step: float                   # base communication step [s]
-    stop_time: Optional[float]
-    stop_orbits: Optional[float]
-    orbit_period: Optional[float]
-    algorithm: str = "gauss-seidel"
-    extrapolation: int = 0
-    adaptive: Optional[Adaptive] = None
-    record: tuple = ()            # "instance.variable"; empty = every output
-    record_interval: Optional[float] = None
+    step: float = field(metadata=_EXPERIMENT)               # base communication step [s]
+    stop_time: Optional[float] = field(default=None, metadata=_EXPERIMENT)
+    stop_orbits: Optional[float] = field(default=None, metadata=_EXPERIMENT)
+    orbit_period: Optional[float] = field(default=None, metadata=_EXPERIMENT)
+    algorithm: str = field(default="gauss-seidel", metadata=_EXPERIMENT)
+    extrapolation: int = field(default=0, metadata=_EXPERIMENT)
+    adaptive: Optional[Adaptive] = field(default=None, metadata=_EXPERIMENT)
+    record: tuple = field(default=(), metadata={"table": "record", "key": "variables"})  # "instance.variable"; empty = every output
+    record_interval: Optional[float] = field(default=None, metadata={"table": "record", "key": "interval"})
     stop: tuple = ()
-    file: Optional[str] = None
-    notes: tuple = ()             # (key path, "set by override NAME=VALUE"): added to problems found there later
+    file: Optional[str] = field(default=None, metadata={"toml": False})
+    # (key path, "set by override NAME=VALUE"): added to problems found there later
+    notes: tuple = field(default=(), metadata={"toml": False})
 
     @property
     def directory(self) -> Path:
         return Path(self.file).parent if self.file else Path.cwd()
 
 
-_TOP = ("name", "description", "experiment", "fmus", "connections", "record", "stop")
-_EXP = ("stop_time", "stop_orbits", "orbit_period", "step", "algorithm", "extrapolation", "adaptive")
-_FMU = ("name", "fmu", "rate", "parameters", "overrides")
-_CONN = ("from", "to")
-_REC = ("variables", "interval")
-_STOP = ("variable", "limit", "verdict")
-_ADA = ("rtol", "atol", "min_ticks", "max_ticks")
-
-
-class _P:
-    """Problem collector with key paths."""
-
-    def __init__(self, file):
-        self.file = file
-        self.items: list[Problem] = []
-
-    def add(self, key, msg):
-        self.items.append(Problem(key, msg, self.file))
-
-    def keys(self, table, allowed, path):
-        if not isinstance(table, dict):
-            self.add(path, f"must be a table, got {type(table).__name__}")
-            return {}
-        for k in table:
-            if k not in allowed:
-                self.add(f"{path}.{k}" if path else k, f"unknown key; allowed: {', '.join(allowed)}")
-        return table
-
-    def number(self, table, key, path, default=None, positive=False, required=False):
-        if key not in table:
-            if required:
-                self.add(f"{path}.{key}", "is required")
-            return default
-        v = table[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            self.add(f"{path}.{key}", f"must be a finite number, got {v!r}")
-            return default
-        if positive and not v > 0:
-            self.add(f"{path}.{key}", f"must be > 0, got {v!r}")
-            return default
-        return float(v)
-
-    def string(self, table, key, path, default=None, required=False):
-        if key not in table:
-            if required:
-                self.add(f"{path}.{key}", "is required")
-            return default
-        v = table[key]
-        if not isinstance(v, str) or not v:
-            self.add(f"{path}.{key}", f"must be a non-empty string, got {v!r}")
-            return default
-        return v
-
-    def integer(self, table, key, path, default, minimum=0):
-        if key not in table:
-            return default
-        v = table[key]
-        if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-            self.add(f"{path}.{key}", f"must be an integer >= {minimum}, got {v!r}")
-            return default
-        return v
+_EXP = table_keys(Scenario, "experiment")
+_REC = table_keys(Scenario, "record")
+_ADA = table_keys(Adaptive, exclude=("order",))     # the coupling-error order is not a setting
 
 
 def load_scenario(path, overrides=None) -> Scenario:
     """Read and validate a scenario TOML file; ``overrides`` (a mapping or a sequence of
     (name, value) pairs, values as typed or Python values) are applied first."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(Problem("", f"no scenario file {str(path)!r}", str(path)))
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(Problem("", f"TOML syntax error: {e}", str(path))) from None
-    return scenario_from_dict(data, file=str(path), overrides=overrides)
+    return scenario_from_dict(read_toml(path, "scenario"), file=str(path), overrides=overrides)
 
 
 def scenario_from_dict(d: dict, file: Optional[str] = None, overrides=None, notes: tuple = (),
@@ -196,140 +142,139 @@ def with_overrides(scenario: Scenario, overrides, typed: bool = False) -> Scenar
                               notes=scenario.notes, typed=typed)
 
 
+def _extrapolation(v):
+    if isinstance(v, bool) or not isinstance(v, int) or v not in (0, 1, 2):
+        raise BadValue(f"must be 0, 1 or 2 (the order of the input extrapolation), got {v!r}")
+    return v
+
+
+def _record_variables(v):
+    if v == "outputs":
+        return ()
+    if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+        raise BadValue('must be a list of "instance.variable" strings or "outputs"')
+    return tuple(v)
+
+
+_POSITIVE = number(positive=True)
+_NAME = string(nonempty=True)
+
+
 def _scenario_from_dict(d: dict, file: Optional[str] = None) -> Scenario:
-    pr = _P(file)
-    d = pr.keys(d, _TOP, "")
-    name = pr.string(d, "name", "", default=Path(file).stem if file else "scenario")
-    desc = d.get("description", "")
-    exp = pr.keys(d.get("experiment", {}), _EXP, "experiment") if "experiment" in d else {}
-    if "experiment" not in d:
+    pr = Collector(file=file)
+    top = Table(pr, d, "", Scenario)
+    name = top.get("name", _NAME, Path(file).stem if file else "scenario")
+    desc = top.get("description", string(), "")
+    has_exp = top.has("experiment")
+    exp = Table(pr, top.data.get("experiment", {}), "experiment", Scenario, table="experiment")
+    if not has_exp:
         pr.add("experiment", "is required (step and stop_time or stop_orbits)")
-    step = pr.number(exp, "step", "experiment", positive=True, required="experiment" in d)
-    stop_time = pr.number(exp, "stop_time", "experiment", positive=True)
-    stop_orbits = pr.number(exp, "stop_orbits", "experiment", positive=True)
-    orbit_period = pr.number(exp, "orbit_period", "experiment", positive=True)
-    if "experiment" in d and ("stop_time" in exp) == ("stop_orbits" in exp):
+    step = exp.get("step", _POSITIVE, missing="is required") if has_exp else None
+    stop_time, stop_orbits, orbit_period = (exp.get(k, _POSITIVE) for k in ("stop_time", "stop_orbits", "orbit_period"))
+    if has_exp and exp.has("stop_time") == exp.has("stop_orbits"):
         pr.add("experiment", "give exactly one of stop_time [s] or stop_orbits")
-    algo = pr.string(exp, "algorithm", "experiment", default="gauss-seidel")
-    if algo not in ALGORITHM_NAMES:
-        pr.add("experiment.algorithm", f"must be one of {ALGORITHM_NAMES}, got {algo!r}")
-    extra = exp.get("extrapolation", 0)
-    if isinstance(extra, bool) or extra not in (0, 1, 2) or not isinstance(extra, int):
-        pr.add("experiment.extrapolation", f"must be 0, 1 or 2 (the order of the input extrapolation), got {extra!r}")
-        extra = 0
-    adaptive = None
-    if "adaptive" in exp:
-        adaptive = _adaptive(pr, exp["adaptive"])
+    algo = exp.get("algorithm", choice(ALGORITHM_NAMES))
+    extra = exp.get("extrapolation", _extrapolation)
+    adaptive = _adaptive(pr, exp.data["adaptive"]) if exp.has("adaptive") else None
     fmus = []
-    raw = d.get("fmus", [])
+    raw = top.data.get("fmus", [])
     if not isinstance(raw, list) or not raw:
         pr.add("fmus", "needs at least one [[fmus]] entry")
         raw = []
     names = set()
     for i, f in enumerate(raw):
         key = f"fmus[{i}]"
-        f = pr.keys(f, _FMU, key)
-        nm = pr.string(f, "name", key, required=True)
+        t = Table(pr, f, key, FMUSpec)
+        nm = t.get("name", _NAME, missing="is required")
         if nm and ("." in nm or not nm.replace("_", "").replace("-", "").isalnum()):
             pr.add(f"{key}.name", f"must be an identifier without dots, got {nm!r}")
         if nm in names:
             pr.add(f"{key}.name", f"duplicate instance name {nm!r}")
         names.add(nm)
-        src = pr.string(f, "fmu", key, required=True)
-        rate = pr.integer(f, "rate", key, 1, 1)
-        params = f.get("parameters", {})
-        if not isinstance(params, dict):
-            pr.add(f"{key}.parameters", "must be a table of variable = value")
-            params = {}
-        params = _flat_values(pr, params, f"{key}.parameters", arrays=False)
-        ovr = f.get("overrides", {})
-        if not isinstance(ovr, dict):
-            pr.add(f"{key}.overrides", "must be a table of override name = value")
-            ovr = {}
-        ovr = _flat_values(pr, ovr, f"{key}.overrides", arrays=True)
-        fmus.append(FMUSpec(nm or f"fmu{i}", src or "", rate, dict(params), dict(ovr)))
+        src = t.get("fmu", _NAME, missing="is required")
+        rate = t.get("rate", integer(1))
+        params = _flat_values(pr, t, "parameters", "must be a table of variable = value", arrays=False)
+        ovr = _flat_values(pr, t, "overrides", "must be a table of override name = value", arrays=True)
+        fmus.append(FMUSpec(nm or f"fmu{i}", src or "", rate, params, ovr))
     if adaptive is not None:
         for i, f in enumerate(fmus):
             if f.rate != 1:
                 pr.add(f"fmus[{i}].rate", f"= {f.rate}: multi-rate cannot be combined with [experiment.adaptive] "
                                           "(the adaptive step is common to all FMUs)")
+
+    def instance(key: str, v: Optional[str], extra: str = "") -> None:
+        if v and v.split(".", 1)[0] not in names:
+            pr.add(key, f"{v!r}: no FMU instance named {v.split('.', 1)[0]!r}{extra}")
+
     conns = []
-    for i, c in enumerate(d.get("connections", [])):
-        key = f"connections[{i}]"
-        c = pr.keys(c, _CONN, key)
-        a, b = pr.string(c, "from", key, required=True), pr.string(c, "to", key, required=True)
-        for end, v in (("from", a), ("to", b)):
-            if v and v.split(".", 1)[0] not in names:
-                pr.add(f"{key}.{end}", f"{v!r}: no FMU instance named {v.split('.', 1)[0]!r} (instances: {sorted(names)})")
+    for i, c in enumerate(top.array("connections")):
+        t = Table(pr, c, f"connections[{i}]", ConnectionSpec)
+        a, b = (t.get(k, _NAME, missing="is required") for k in ("from", "to"))
+        instance(t.key("from"), a, f" (instances: {sorted(names)})")
+        instance(t.key("to"), b, f" (instances: {sorted(names)})")
         if a and b:
             conns.append((a, b))
-    rec = pr.keys(d.get("record", {}), _REC, "record")
-    variables = rec.get("variables", [])
-    if variables == "outputs":
-        variables = []
-    if not isinstance(variables, list) or not all(isinstance(v, str) for v in variables):
-        pr.add("record.variables", 'must be a list of "instance.variable" strings or "outputs"')
-        variables = []
+    rec = Table(pr, top.data.get("record", {}), "record", Scenario, table="record")
+    variables = rec.get("variables", _record_variables)
     for v in variables:
-        if v.split(".", 1)[0] not in names:
-            pr.add("record.variables", f"{v!r}: no FMU instance named {v.split('.', 1)[0]!r}")
-    interval = pr.number(rec, "interval", "record", positive=True)
+        instance("record.variables", v)
+    interval = rec.get("interval", _POSITIVE)
     stops = []
-    for i, s in enumerate(d.get("stop", [])):
-        key = f"stop[{i}]"
-        s = pr.keys(s, _STOP, key)
-        var = pr.string(s, "variable", key, required=True)
-        lim = pr.number(s, "limit", key, positive=True, required=True)
-        if var and var.split(".", 1)[0] not in names:
-            pr.add(f"{key}.variable", f"{var!r}: no FMU instance named {var.split('.', 1)[0]!r}")
-        verdict = pr.string(s, "verdict", key, default="tumbled")
-        if verdict not in STOP_VERDICTS:
-            pr.add(f"{key}.verdict", f"must be one of {', '.join(STOP_VERDICTS)}, got {verdict!r}")
+    for i, s in enumerate(top.array("stop")):
+        t = Table(pr, s, f"stop[{i}]", StopSpec)
+        var = t.get("variable", _NAME, missing="is required")
+        lim = t.get("limit", _POSITIVE, missing="is required")
+        instance(t.key("variable"), var)
+        verdict = t.get("verdict", choice(STOP_VERDICTS))
         if var and lim:
             stops.append(StopSpec(var, lim, verdict))
     if step and stop_time and step > stop_time * (1 + 1e-9):
         pr.add("experiment.step", f"= {step:g} s is longer than experiment.stop_time = {stop_time:g} s")
     if step and interval and abs(interval / step - round(interval / step)) > 1e-9:
         pr.add("record.interval", f"{interval} s is not a whole number of communication steps ({step} s)")
-    if pr.items:
-        raise ConfigError(pr.items)
+    pr.raise_if_any()
     return Scenario(name, desc, tuple(fmus), tuple(conns), step, stop_time, stop_orbits, orbit_period, algo, extra,
-                    adaptive, tuple(variables), interval, tuple(stops), file)
+                    adaptive, variables, interval, tuple(stops), file)
 
 
-def _adaptive(pr: _P, table) -> Optional[Adaptive]:
+def _adaptive(pr: Collector, table) -> Optional[Adaptive]:
     """The [experiment.adaptive] table; every invalid setting named by its key."""
-    path = "experiment.adaptive"
-    a = pr.keys(table, _ADA, path)
-    if not isinstance(table, dict):
+    n0 = len(pr)
+    a = Table(pr, table, "experiment.adaptive", Adaptive, exclude=("order",))
+    if not a.ok:
         return None
-    n0 = len(pr.items)
-    vals = dict(rtol=pr.number(a, "rtol", path, 1e-4), atol=pr.number(a, "atol", path, 1e-8),
-                min_ticks=pr.integer(a, "min_ticks", path, 1, 1), max_ticks=pr.integer(a, "max_ticks", path, 1024, 1))
-    if len(pr.items) > n0:
+    vals = dict(rtol=a.get("rtol", number()), atol=a.get("atol", number()),
+                min_ticks=a.get("min_ticks", integer(1)), max_ticks=a.get("max_ticks", integer(1)))
+    if len(pr) > n0:
         return None
     for name, msg in Adaptive.problems(**vals):
-        pr.add(f"{path}.{name}", msg)
-    return None if len(pr.items) > n0 else Adaptive(**vals)
+        pr.add(a.key(name), msg)
+    return None if len(pr) > n0 else Adaptive(**vals)
 
 
-def _flat_values(pr: _P, table: dict, path: str, arrays: bool, prefix: str = "") -> dict:
-    """``{name: value}`` with dotted names: TOML reads an unquoted dotted key
-    (``B1.deploy_duration = 5``) as nested tables, which are joined back into
-    ``"B1.deploy_duration"``; each value a single boolean, number or string (or,
-    with ``arrays``, an array: override values such as vectors)."""
+def _flat_values(pr: Collector, t: Table, key: str, what: str, arrays: bool) -> dict:
+    """Table ``key`` of ``t`` as ``{name: value}`` with dotted names (see :func:`_flat_items`)."""
+    v = t.data.get(key, {})
+    if not isinstance(v, dict):
+        pr.add(t.key(key), what)
+        return {}
+    return _flat_items(pr, v, t.key(key), arrays)
+
+
+def _flat_items(pr: Collector, table: dict, path: str, arrays: bool) -> dict:
+    """``{name: value}`` with dotted names (:func:`~flexfmu.config.schema.dotted`); each value
+    a single boolean, number or string (or, with ``arrays``, an array: override values such
+    as vectors)."""
+    flat, twice = dotted(table)
+    for n in twice:
+        pr.add(f"{path}.{n}", "is given twice (once quoted, once as a dotted key)")
     out: dict = {}
-    for k, v in table.items():
-        name = f"{prefix}{k}"
-        items = _flat_values(pr, v, path, arrays, name + ".").items() if isinstance(v, dict) else [(name, v)]
-        for n, x in items:
-            if n in out:
-                pr.add(f"{path}.{n}", "is given twice (once quoted, once as a dotted key)")
-            elif not (isinstance(x, (bool, int, float, str)) or (arrays and isinstance(x, list))):
-                what = "an array" if isinstance(x, list) else f"a {type(x).__name__}"
-                pr.add(f"{path}.{n}", f"is {what}; give a single boolean, number or string")
-            else:
-                out[n] = x
+    for n, x in flat.items():
+        if not (isinstance(x, (bool, int, float, str)) or (arrays and isinstance(x, list))):
+            what = "an array" if isinstance(x, list) else f"a {type(x).__name__}"
+            pr.add(f"{path}.{n}", f"is {what}; give a single boolean, number or string")
+        else:
+            out[n] = x
     return out
 
 
@@ -380,49 +325,19 @@ class _BadName(Exception):
     pass
 
 
-def _override_text(name, value, typed: bool = False) -> str:
-    """An override as typed: ``NAME=VALUE`` (a string value verbatim unless ``typed``,
-    others by repr)."""
-    return f"{name}={value if isinstance(value, str) and not typed else repr(value)}"
-
-
 def apply_overrides(raw: dict, overrides, file: Optional[str] = None,
                     typed: bool = False) -> tuple[list[Problem], list[tuple]]:
     """Apply ``overrides`` (a mapping or a sequence of (name, value) pairs) to the
     TOML-shaped ``raw`` in place; string values are parsed as on a command line unless
     ``typed``.  Returns (problems of the overrides themselves, keyed
     ``override NAME=VALUE``; (key path, note) pairs for the keys they set)."""
-    from ..config.loader import parse_value
-
-    items = list(overrides.items()) if isinstance(overrides, dict) else list(overrides)
     problems: list[Problem] = []
     notes: list[tuple] = []
-    first: dict = {}
-    for item in items:
-        if not (isinstance(item, (tuple, list)) and len(item) == 2):
-            problems.append(Problem("override", f"must be a (name, value) pair, got {item!r}", file))
-            continue
-        name, value = item
-        shown = _override_text(name, value, typed)
-        key = f"override {shown}"
-        if not isinstance(name, str) or not name.strip():
-            why = "empty name (expected NAME=VALUE)" if isinstance(name, str) else \
-                f"an override name must be a string, got {name!r}"
-            problems.append(Problem(key, why, file))
-            continue
-        name = name.strip()
-        if isinstance(value, str) and not value.strip() and not typed:
-            problems.append(Problem(key, f"empty value for {name!r} (give a value, or none for the default)", file))
-            continue
-        if name in first:
-            problems.append(Problem(key, f"{name!r} is given twice (also {first[name]}); give each name once", file))
-            continue
-        first[name] = shown
-        value = parse_value(value) if isinstance(value, str) and not typed else value
+    for name, value, shown in override_items(overrides, file, problems, typed):
         try:
             paths = _apply_one(raw, name, value)
         except _BadName as e:
-            problems.append(Problem(key, str(e), file))
+            problems.append(Problem(f"override {shown}", str(e), file))
             continue
         notes += [(p, f"set by override {shown}") for p in paths]
     return problems, notes
@@ -434,8 +349,7 @@ def _instances(raw: dict) -> list:
 
 
 def _choices(name: str, known) -> str:
-    near = difflib.get_close_matches(name, list(known), n=3, cutoff=0.6)
-    return f" (did you mean {' or '.join(repr(n) for n in near)}?)" if near else ""
+    return did_you_mean(name, known)
 
 
 def _apply_one(raw: dict, name: str, value) -> list[str]:
@@ -508,14 +422,9 @@ def _flat_table(parent: dict, key: str, name: str) -> dict:
     return t
 
 
-def _flatten(t: dict, prefix: str = "") -> Optional[dict]:
-    out: dict = {}
-    for k, v in t.items():
-        items = _flatten(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v}
-        if items is None or any(n in out for n in items):
-            return None                    # a name given twice: left for the reader to report
-        out.update(items)
-    return out
+def _flatten(t: dict) -> Optional[dict]:
+    flat, twice = dotted(t)
+    return None if twice else flat         # a name given twice: left for the reader to report
 
 
 def _put(table: dict, key: str, value) -> None:

@@ -3,7 +3,7 @@
 Constant velocity: l = l0 + v (t - t0) on [t0, t0 + T], v = (l1 - l0) / T; the
 velocity jumps at both ends (the impulsive transport at the jumps is applied
 by the integrator driver as a momentum-conserving state update, see
-:func:`flexfmu.dynamics.eom.velocity_jump`).
+:func:`flexfmu.dynamics.invariants.velocity_jump`).
 
 Trapezoidal velocity: constant acceleration a to the cruise velocity v,
 cruise, constant deceleration a; v is the smaller root of

@@ -12,7 +12,8 @@ position relative to the system centre of mass r_c:
   modes:      sum m_j Psi_j.(a~_j - G r_j) - S_k . (sum m a~ + F)/M + K p + D p' = Q
 
 (G the gravity-gradient tensor n^2 (3 o o^T - 1); S_k = sum m_j Psi_jk; F the
-momentum flux of material entering or leaving a deploying member's root.)
+momentum flux of material entering or leaving a deploying member's root, its stowed
+stack and the channel between them.)
 The mass matrix [[J, M_wp], [M_wp^T, M_pp]] is symmetric positive definite.
 
 Everything here is a pure function of SI arrays, written to be read: it is the
@@ -187,19 +188,30 @@ def kinematics(model: SystemModel, t: float, p: np.ndarray, pd: np.ndarray,
     md, rd, Pd, vd, bd = _deploying_kinematics(model, l, ld, ldd, p, pd)
     dms = model.deploying
     n = model.layout.n
-    # stowed material: rigid in B at the root, over the cross-section points;
-    # F: momentum flux mu l_dot^2 e1 of material crossing the root (either way)
-    ms = np.concatenate([d.mu * (d.length - li) * d.weights for d, li in zip(dms, l)])
-    rs = np.concatenate([d.root + d.offsets for d in dms])
-    k = ms.shape[0]
+    # stowed stack: rigid in B at the stowage point (the root by default), over the
+    # cross-section points, mu (L - d - l) of material
+    ms = np.concatenate([d.mu * (d.length - d.channel_length - li) * d.weights for d, li in zip(dms, l)])
+    rs = np.concatenate([d.stowage + d.offsets for d in dms])
+    # channel stowage -> root (d > 0 only): mu d of material at fixed points moving at
+    # l_dot u (inextensible tape), v = l_dot u, b = l_ddot u, no elastic coordinates
+    ch = [(d, d.channel_points(), ldi, lddi) for d, ldi, lddi in zip(dms, ld, ldd) if d.channel_length > 0]
+    mc = [d.mu * d.channel_length * w for d, (_, w), _, _ in ch]
+    rc = [pos for _, (pos, _), _, _ in ch]
+    vc = [np.tile(ldi * d.channel_u, (w.size, 1)) for d, (_, w), ldi, _ in ch]
+    bc = [np.tile(lddi * d.channel_u, (w.size, 1)) for d, (_, w), _, lddi in ch]
+    k = ms.shape[0] + sum(w.size for w in mc)
+    # F: momentum flux of the material crossing the root and the channel's ends, either
+    # way: mu l_dot^2 u at s plus mu l_dot^2 (e1 - u) at r equals mu l_dot^2 e1 at r
+    # (docs/model.md, "Stowage and channel")
     F = np.array([d.mu * li * li * d.e1 for d, li in zip(dms, ld)])
     r_F = np.array([d.root for d in dms])
+    z3 = np.zeros((ms.shape[0], 3))
     return Kinematics(
-        np.concatenate([ps.m, md, ms]),
-        np.concatenate([rho, rd, rs]),
+        np.concatenate([ps.m, md, ms] + mc),
+        np.concatenate([rho, rd, rs] + rc),
         np.concatenate([Psi, Pd, np.zeros((k, 3, n))]),
-        np.concatenate([v, vd, np.zeros((k, 3))]),
-        np.concatenate([b, bd, np.zeros((k, 3))]),
+        np.concatenate([v, vd, z3] + vc),
+        np.concatenate([b, bd, z3] + bc),
         F, r_F,
     )
 
@@ -259,8 +271,10 @@ def evaluate(model: SystemModel, t: float, x: np.ndarray, inputs: Inputs,
 
     ``theta_dot`` [rad/s] is the orbital rate of O, ``n2`` = mu / R^3 [1/s^2]
     (ignored when gravity is off).  Returns (x_dot, omega_dot, extras) where
-    extras = (kin, mass_terms, A_c) with A_c the acceleration of O_c relative
-    to the centre of mass [m/s^2] (for point accelerations).
+    extras = (kin, mass_terms, A_c, oB, xO): the :class:`Kinematics` and
+    :class:`MassTerms` of the instant, A_c the acceleration of O_c relative
+    to the centre of mass [m/s^2] (for point accelerations), oB and xO the
+    local vertical y_O and the orbit normal x_O in B (rows 1 and 0 of C_OB).
     """
     lay = model.layout
     q = x[0:4]

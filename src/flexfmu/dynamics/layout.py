@@ -12,6 +12,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+#: coordinate kinds measured as an angle [rad] (their force is a torque [N m]); every other
+#: kind is a length [m] (force [N]).  The one statement of the unit rule.
+ANGULAR_KINDS = frozenset({"torsion", "hinge"})
+
 
 @dataclass(frozen=True)
 class Coordinate:
@@ -22,6 +26,26 @@ class Coordinate:
     kind: str          # "bending_y" | "bending_z" | "torsion" | "axial" | "hinge" | "slider"
     order: int = 0     # mode number r (1-based) for shapes, 0 for joints
     symmetric: bool = True  # central free-free beam: symmetric or antisymmetric about O_c
+
+    @property
+    def angular(self) -> bool:
+        """True for an angle coordinate (torsion twist, hinge angle), False for a length."""
+        return self.kind in ANGULAR_KINDS
+
+    @property
+    def unit(self) -> str:
+        """Unit of the coordinate: "rad" or "m"."""
+        return "rad" if self.angular else "m"
+
+    @property
+    def rate_unit(self) -> str:
+        """Unit of its rate: "rad/s" or "m/s"."""
+        return f"{self.unit}/s"
+
+    @property
+    def force_unit(self) -> str:
+        """Unit of its generalized force: "N.m" (torque) or "N"."""
+        return "N.m" if self.angular else "N"
 
 
 @dataclass(frozen=True)

@@ -232,8 +232,11 @@ def linearize(model: SystemModel, orbit, t: float = 0.0, xe: Optional[np.ndarray
     the right-hand side used (see :class:`EulerForm`)."""
     sc = model.spacecraft
     if getattr(sc, "environment", ()) or getattr(sc, "actuators", ()):     # not silently linearized without them
+        from ..loads.registry import describe_loads
+
         raise ValueError(f"{sc.name}: [[environment]] / [[actuators]] loads (flexfmu.loads.registry) are not "
-                         "linearized: remove them to linearize the structure")
+                         f"linearized ({describe_loads(sc)}): they depend on time through the orbit position and "
+                         "their constant part moves the equilibrium; remove them to linearize the structure")
     _, thd, thdd, _, n2 = orbit.state_scalar(t)
     form = EulerForm(model, thd, thdd, n2, t, engine=engine)
     n, nw = form.n, form.nw

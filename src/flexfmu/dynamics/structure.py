@@ -75,9 +75,13 @@ class DeployingSet:
 class DeployingMember:
     """A member of time-varying length on the rigid central body.
 
-    ``root`` [m] in B, where the stowed material sits, spread over the
-    cross-section ``offsets`` [m] (B) with ``weights``; ``e1`` its axis in B, ``mu`` [kg/m], ``length`` full material length [m],
-    ``K_hat`` and ``D_hat`` (n, n) with K = K_hat / l^3 and D = D_hat / l.
+    ``root`` [m] in B, where the deployed part leaves the body; ``stowage`` [m] in B,
+    where the stowed stack sits (= ``root`` by default), both spread over the
+    cross-section ``offsets`` [m] (B) with ``weights``; between them a straight channel
+    of length d = |root - stowage| holds mu d of the material, moving at l_dot along
+    u = (root - stowage) / d (docs/model.md, "Stowage and channel").  ``e1`` its axis
+    in B, ``mu`` [kg/m], ``length`` full material length [m] (stack + channel +
+    deployed), ``K_hat`` and ``D_hat`` (n, n) with K = K_hat / l^3 and D = D_hat / l.
     """
 
     name: str
@@ -91,6 +95,32 @@ class DeployingMember:
     fixed_length: float
     K_hat: np.ndarray
     D_hat: np.ndarray
+    stowage: np.ndarray
+
+    @property
+    def channel_length(self) -> float:
+        """d = |root - stowage| [m]."""
+        return float(np.linalg.norm(self.root - self.stowage))
+
+    @property
+    def channel_u(self) -> np.ndarray:
+        """Unit direction (root - stowage) / d in B of the material's motion in the channel
+        (zero when the stack sits at the root)."""
+        d = self.channel_length
+        return (self.root - self.stowage) / d if d > 0 else np.zeros(3)
+
+    def channel_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """(positions (k, 3) [m] in B, weights (k,) summing to 1) of the channel material:
+        the 2-point Gauss rule along the segment (exact for the first and second moments of
+        a uniform segment) times the cross-section offsets; empty when d = 0."""
+        d = self.channel_length
+        if d == 0.0:
+            return np.zeros((0, 3)), np.zeros(0)
+        tg = 0.5 + np.array([-0.5, 0.5]) / np.sqrt(3.0)
+        u = self.channel_u
+        pos = np.array([self.stowage + t * d * u + o for t in tg for o in self.offsets])
+        wts = np.array([0.5 * w for _ in tg for w in self.weights])
+        return pos, wts
 
 
 @dataclass(frozen=True)
@@ -466,7 +496,7 @@ def _build_members(sc: Spacecraft) -> SystemModel:
         lengths[m.name] = length
         offs, wts = _cross_section(m)
         if m.deploy is not None:
-            deploying.append(_deploying_member(m, frame, C, br, ks, n, xg, wg, offs, wts))
+            deploying.append(_deploying_member(m, frame, C, br, ks, n, xg, wg, offs, wts, parent))
             dep_rows.append(dict(index=len(deploying) - 1, br=br, offs=[C @ o for o in offs], wts=wts,
                                  xg=xg, wg=wg))
             _initial_shape(p0, ks, coords, deploying[-1].K_hat / length**3,
@@ -662,7 +692,8 @@ def _initial_shape(p0, ks, coords, K, Mown, initial_modes, initial_tip, tips, me
             p0[cand] = tip * vec
 
 
-def _deploying_member(m: Member, frame: _Frame, C, br: _Branch, ks, n, xg, wg, offs, wts) -> DeployingMember:
+def _deploying_member(m: Member, frame: _Frame, C, br: _Branch, ks, n, xg, wg, offs, wts,
+                      parent: _Frame) -> DeployingMember:
     mu = m.mass_per_length.mean()
     Khat = np.zeros((n, n))
     for kind, EI in (("bending_y", m.EI_y), ("bending_z", m.EI_z)):
@@ -678,9 +709,11 @@ def _deploying_member(m: Member, frame: _Frame, C, br: _Branch, ks, n, xg, wg, o
         sub = np.ix_(ks, ks)
         Dhat[sub] = _damping(Khat[sub], mu * Mhat[sub], m.damping_ratio)
     prof = m.deploy if m.deploy.enabled else None
+    # the stowage point on the (rigid) parent, like the root: parent origin + C_parent X
+    stow = frame.o0.copy() if m.stowage is None else parent.o0 + parent.C @ np.asarray(m.stowage, float)
     return DeployingMember(m.name, frame.o0.copy(), np.array([C @ o for o in offs]), np.array(wts, float),
                            C @ E1, mu, m.length, prof,
-                           m.deploy.from_length, Khat, Dhat)
+                           m.deploy.from_length, Khat, Dhat, stow)
 
 
 def _deploying_set(rows, members, n, stiff) -> DeployingSet:

@@ -31,8 +31,8 @@ def linear_units(model) -> tuple[list[str], list[str]]:
     and ``input_names``: rotations rad, translations m, and their rates; generalized
     forces N (translations) or N.m (rotations); wheel speeds rad/s, torques N.m."""
     coords = model.layout.coordinates
-    rot = [c.kind in ("torsion", "hinge") for c in coords]
-    q = ["rad" if r else "m" for r in rot]
+    rot = [c.angular for c in coords]
+    q = [c.unit for c in coords]
     wheels = model.layout.wheel_names
     states = ["rad"] * 3 + q + ["rad/s"] * 3 + [u + "/s" for u in q] + ["rad/s"] * len(wheels)
     inputs = ["N.m"] * 3 + ["N.m" if r else "N" for r in rot] + ["N.m"] * len(wheels)

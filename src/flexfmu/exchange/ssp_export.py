@@ -55,7 +55,7 @@ def export_ssp(scenario, out, overrides=None, fmu_dir="fmus", rebuild: bool = Fa
                parameters: str = "ssv") -> ExportReport:
     """Export ``scenario`` (a TOML path or a Scenario; ``overrides`` as for ``flexfmu run
     --set``) to the SSP file ``out``; ConfigError for bad input, before anything is written."""
-    from ..cosim.run import _times, resolve_fmu
+    from ..cosim.run import _times, resolve_entry
     from ..cosim.scenario import Scenario, load_scenario, with_overrides
 
     if parameters not in ("ssv", "inline"):
@@ -70,7 +70,7 @@ def export_ssp(scenario, out, overrides=None, fmu_dir="fmus", rebuild: bool = Fa
     problems = []
     for i, f in enumerate(sc.fmus):
         try:
-            paths[f.name] = resolve_fmu(f.fmu, sc.directory, Path(fmu_dir), rebuild, f.overrides)
+            paths[f.name] = resolve_entry(sc, i, Path(fmu_dir), rebuild)    # a controller: for its spacecraft
         except ConfigError as e:
             problems += [Problem(f"fmus[{i}] ({f.name})", p.message, sc.file) for p in e.problems]
     if problems:

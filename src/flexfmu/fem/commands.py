@@ -22,7 +22,7 @@ def analyse(stage_name: str, count: int = 40, element_length=None, mass: str = "
     from .assembly import _mesh, _scatter
     from .elements import frame_local_mass, frame_rotation, frame_transformation, offset_point_mass_matrix
     from .modal import modes_sparse
-    from .stages import load_stage_model
+    from ..config.stages import load_stage_model   # the stage file reader (config: files, fem: numerics)
     from .system import lumped_modes
 
     st = load_stage_model(stage_name, element_length=element_length)

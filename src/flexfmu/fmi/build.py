@@ -79,6 +79,12 @@ UNITS = {
     "1/m2": ({"m": -2}, 1.0, []),
     "s2/m2": ({"s": 2, "m": -2}, 1.0, []),
     "1/(N.m)2": ({"kg": -2, "m": -4, "s": 4}, 1.0, []),
+    # the environment and actuator loads' FMU variables (flexfmu.loads: density, dipole, field, pressure, curvature)
+    "kg/m3": ({"kg": 1, "m": -3}, 1.0, []),
+    "A.m2": ({"A": 1, "m": 2}, 1.0, []),
+    "T": ({"kg": 1, "s": -2, "A": -1}, 1.0, []),
+    "N/m2": ({"kg": 1, "m": -1, "s": -2}, 1.0, []),
+    "1/m": ({"m": -1}, 1.0, []),
 }
 
 def _native_files() -> tuple[str, ...]:
@@ -92,6 +98,7 @@ def _native_files() -> tuple[str, ...]:
 # sources, not the CLI, the FMI builder or the native FMU's C wrapper); the library is added by
 # _stage_library (it is built from these sources, which the fingerprint covers)
 EMBEDDED = ("__init__.py", "config", "data", "dynamics", "fem", "orbit.py", "simulate.py", "propagate.py",
+            "control.py",          # the controller slave's laws (flexfmu.control)
             "fmi/__init__.py", "fmi/slavebase.py") + _native_files()
 # the load tables (issue 10, another increment), imported by config/loader.py once they exist
 EMBEDDED += ("loads",) if (PACKAGE_DIR / "loads").is_dir() else ()
@@ -449,7 +456,7 @@ def build_spacecraft_fmu(source: Union[str, Path], out: Union[str, Path] = "fmus
         sc = loads_spacecraft(text, file=str(path))
     from ..loads.registry import refuse_in_fmu
 
-    refuse_in_fmu(sc, str(path))                         # [[environment]] / [[actuators]]: not in FMUs yet
+    refuse_in_fmu(sc, str(path))                         # load schedules (on): not in FMUs
     ident = _ident(sc.name)
     deploying = [m for m in sc.members if m.deploy is not None]
     stop = 2700.0 if deploying else 600.0
@@ -476,6 +483,40 @@ def build_controller_fmu(out: Union[str, Path] = "fmus", spacecraft: Union[str, 
     fmu_name = "controller" if src == "sfu" else f"{ident}_controller"
     return _build("controller", f"flexfmu_{ident}_controller", Path(out), fmu_name, text,
                   {"startTime": 0.0, "stopTime": 600.0, "stepSize": 1.0}, f"flexfmu_{ident}_controller")
+
+
+FMU_KINDS = ("native", "python")      # compiled C (no Python at run time) | pythonfmu (this module)
+_warned_no_compiler = False
+
+
+def default_fmu_kind() -> str:
+    """The kind of FMU built and run when none is asked for: ``"native"`` when a C compiler is
+    present (``$CC``, cc, gcc or clang), else ``"python"`` (pythonfmu), said once per process on
+    stderr: the pythonfmu FMUs need Python at run time and are ~50x slower per step."""
+    global _warned_no_compiler
+    from ..native import build as core_build
+
+    try:
+        cc = core_build.find_compiler()
+    except core_build.CompileError as e:     # $CC names no compiler: said, not hidden behind a fallback
+        raise ValueError(f"native FMUs need a C compiler: {e}") from None
+    if cc is not None:
+        return "native"
+    if not _warned_no_compiler:
+        _warned_no_compiler = True
+        print("flexfmu: warning: no C compiler found (set CC, or install cc, gcc or clang): using the pythonfmu "
+              "FMUs instead of the native ones (they need Python, numpy and scipy at run time and are slower; "
+              "docs/fmus.md)", file=sys.stderr)
+    return "python"
+
+
+def fmu_kind_of(kind: Optional[str]) -> str:
+    """``kind`` checked (one of FMU_KINDS), or the default (:func:`default_fmu_kind`) for None."""
+    if kind is None:
+        return default_fmu_kind()
+    if kind not in FMU_KINDS:
+        raise ValueError(f"FMU kind {kind!r}: expected one of {', '.join(FMU_KINDS)}")
+    return kind
 
 
 def build_fmus(spacecraft: Optional[Iterable[Union[str, Path]]] = None, out: Union[str, Path] = "fmus",

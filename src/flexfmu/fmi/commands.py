@@ -1,6 +1,9 @@
 """``flexfmu build | inspect | validate | fmu-env`` (registered by :func:`register`).
 
-    flexfmu build [SPACECRAFT ...] [--out DIR] [--no-orbit]   one FMU per configuration (default: all built-in) + orbit.fmu
+    flexfmu build [SPACECRAFT ...] [--out DIR] [--no-orbit] [--python] [--fmi 3]
+                                                              one FMU per configuration (default: all built-in)
+                                                              + orbit.fmu (+ controller.fmu with sfu); native
+                                                              (compiled C) unless --python
     flexfmu inspect FMU [--markdown]                          model description and variable table
     flexfmu validate FMU ...                                  flexfmu's checks of the archive (readable, member paths,
                                                               this platform's binary) + fmpy's validation;
@@ -16,28 +19,26 @@ from pathlib import Path
 
 
 def cmd_build(args) -> int:
-    from .build import build_fmus
+    from .build import build_fmus, fmu_kind_of
     from .fmufile import read_description
 
-    if args.native:
+    kind = fmu_kind_of("python" if args.python else "native" if args.native else None)
+    if kind == "native":
         from ..config import builtin_names
         from .native_build import build_native_fmu
+        from .native_small import build_native_controller_fmu, build_native_orbit_fmu
 
         out = Path(args.out if args.out is not None else "fmus/native" + ("/fmi3" if args.fmi == 3 else ""))
-        names = args.spacecraft or [n for n in builtin_names() if n != "pmc-system"]
+        names = args.spacecraft or builtin_names()
         paths = [build_native_fmu(n, out, fmi_version=args.fmi) for n in names]
-        if args.fmi == 2:       # as the pythonfmu set: orbit.fmu, and controller.fmu when sfu is built
-            from .native_small import build_native_controller_fmu, build_native_orbit_fmu
-
-            if not args.no_orbit:
-                paths.append(build_native_orbit_fmu(out))
-            if "sfu" in [str(n) for n in names]:
-                paths.append(build_native_controller_fmu(out, "sfu"))
-        else:
-            print("note: the native orbit and controller FMUs are FMI 2.0 only: not built with --fmi 3")
+        # as the pythonfmu set: orbit.fmu, and controller.fmu when sfu is built
+        if not args.no_orbit:
+            paths.append(build_native_orbit_fmu(out, fmi_version=args.fmi))
+        if "sfu" in [str(n) for n in names]:
+            paths.append(build_native_controller_fmu(out, "sfu", fmi_version=args.fmi))
     elif args.fmi != 2:
         raise ValueError(f"--fmi {args.fmi}: the pythonfmu FMUs are FMI 2.0 only; FMI 3.0 FMUs are native "
-                         "(flexfmu build --native --fmi 3)")
+                         "(flexfmu build --fmi 3, without --python)")
     else:
         paths = build_fmus(args.spacecraft or None, Path(args.out or "fmus"), orbit=not args.no_orbit)
     n_bad = 0
@@ -209,10 +210,11 @@ def cmd_fmu_env(args) -> int:
     except Exception as e:  # noqa: BLE001
         print(f"pythonfmu binary: unknown ({e})")
     print()
-    print("native FMUs (flexfmu build --native): a host needs nothing: no Python, no environment variable, no "
+    print("native FMUs (flexfmu build, the default): a host needs nothing: no Python, no environment variable, no "
           "fmuResourceLocation (the binary links libc and libm only; the model is compiled in)")
     print()
-    print("pythonfmu FMUs (flexfmu build): a non-Python host (a C program, ecos, libcosim, OMSimulator, ...) must "
+    print("pythonfmu FMUs (flexfmu build --python): a non-Python host (a C program, ecos, libcosim, OMSimulator, "
+          "...) must "
           "set, for the Python they were built with:")
     why = {"LD_PRELOAD": "pythonfmu's library does not link libpython (without it: 'undefined symbol: "
                          "_Py_NoneStruct', fmi2Fatal)",
@@ -233,16 +235,23 @@ def cmd_fmu_env(args) -> int:
 
 def register(sub) -> None:
     """Add the FMU subcommands to the ``flexfmu`` argument parser's subparsers."""
-    bp = sub.add_parser("build", help="build the FMI 2.0 co-simulation FMUs (spacecraft + orbit)")
+    bp = sub.add_parser("build", help="build the FMUs (spacecraft + orbit + controller): native, compiled from C, "
+                                      "by default; pythonfmu with --python")
     bp.add_argument("spacecraft", nargs="*", help="built-in names or TOML paths (default: every built-in)")
-    bp.add_argument("--out", default=None, metavar="DIR", help="default fmus/ (fmus/native/ with --native)")
+    bp.add_argument("--out", default=None, metavar="DIR",
+                    help="default fmus/native/ (fmus/native/fmi3/ with --fmi 3; fmus/ with --python): where "
+                         "`flexfmu run --fmus fmus` finds them")
     bp.add_argument("--no-orbit", action="store_true", help="do not build orbit.fmu")
     bp.add_argument("--fmi", type=int, choices=(2, 3), default=2,
-                    help="FMI version of the native FMUs (default 2; 3: FMI 3.0 ME + CS into fmus/native/fmi3/)")
-    bp.add_argument("--native", action="store_true",
-                    help="native FMUs compiled from C instead, no Python at run time: the spacecraft as Model "
-                         "Exchange + Co-Simulation (FMI 2.0, or 3.0 with --fmi 3), orbit.fmu and controller.fmu "
-                         "(FMI 2.0 co-simulation); not yet used by `flexfmu run` (give their paths in a scenario)")
+                    help="FMI version of the native FMUs (default 2; 3: FMI 3.0 into fmus/native/fmi3/)")
+    kind = bp.add_mutually_exclusive_group()
+    kind.add_argument("--native", action="store_true",
+                      help="native FMUs compiled from C, no Python at run time (the default when a C compiler is "
+                           "present; without one the build falls back to pythonfmu with a warning): the spacecraft "
+                           "as Model Exchange + Co-Simulation, orbit.fmu and controller.fmu as Co-Simulation")
+    kind.add_argument("--python", action="store_true",
+                      help="pythonfmu FMUs (FMI 2.0 co-simulation; need Python, numpy and scipy at run time) "
+                           "into fmus/")
     bp.set_defaults(func=cmd_build)
 
     ip = sub.add_parser("inspect", help="model description and variables of an FMU")

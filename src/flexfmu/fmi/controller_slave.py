@@ -7,14 +7,15 @@ output names (``pitch``, ``roll``, ``yaw``, each generalized coordinate,
 ``pitch_ref``, ``roll_ref``, ``yaw_ref`` [rad].  Outputs ``torque_x/y/z``
 [N.m] (connect to the spacecraft's ``torque_ctrl_x/y/z``).
 
-``law`` (Integer): 0 off, 1 PD per axis (``kp_*``, ``kd_*``; defaults from the
-central body inertia for a natural frequency 0.1 rad/s, damping 0.7),
-2 LQR: u = u_op - K (x - x_op - x_ref) with K from the continuous algebraic
-Riccati equation of :func:`flexfmu.dynamics.linear.linearize` about the
-gravity-gradient equilibrium at t = 0 (weights ``q_angle``, ``q_rate``,
-``q_modal``, ``q_modal_rate``, ``r_torque``); when the full model is not
-stabilizable by the torques (e.g. a symmetric bending mode), the gain is
-designed on the rigid libration (angles and rates) alone, with a warning.
+A thin wrapper of :mod:`flexfmu.control` (the laws, the LQR design, the sample clock):
+``law`` (Integer): 0 off, 1 PD per axis (``kp_*``, ``kd_*``; defaults
+:func:`flexfmu.control.pd_defaults`: the central body inertia for a natural frequency
+0.1 rad/s, damping 0.7), 2 LQR: u = u_op - K (x - x_op - x_ref) with K from
+:func:`flexfmu.control.lqr_design` (weights ``q_angle``, ``q_rate``, ``q_modal``,
+``q_modal_rate``, ``r_torque``); when the full model is not stabilizable by the torques
+(e.g. a symmetric bending mode), the gain is designed on the rigid libration (angles and
+rates) alone, with a warning.  A ``[control]`` table in the spacecraft description sets
+the parameters' start values (law, gains or weights, torque_max, sample_period).
 ``torque_max`` > 0 saturates each axis.  ``sample_period`` > 0: the torque is
 computed from the inputs at the first communication point at or after each
 sample instant t0 + k Ts and held (zero-order hold); 0: at every
@@ -43,10 +44,13 @@ from pythonfmu.enums import Fmi2Status  # noqa: E402
 from flexfmu.fmi.slavebase import SlaveChecks, pack_state, unpack_state  # noqa: E402
 
 from flexfmu.config import loads_spacecraft  # noqa: E402
-from flexfmu.dynamics.linear import linearize, state_names  # noqa: E402
+from flexfmu.control import REFS, Controller, LQRGain, LQRLaw, PDLaw, SampleClock, lqr_design, pd_defaults  # noqa: E402
+from flexfmu.dynamics.linear import state_names  # noqa: E402
 from flexfmu.dynamics.structure import build  # noqa: E402
 
 _STATE_KEYS = ("_t", "_t0", "_k", "_u_in", "_p", "_torque", "_initialized", "_error")
+_TUNABLE, _FIXED = Fmi2Variability.tunable, Fmi2Variability.fixed
+_LAWS = {"pd": 1, "lqr": 2}
 
 
 def _unit(name: str, coord_units: dict) -> str | None:
@@ -58,6 +62,31 @@ def _unit(name: str, coord_units: dict) -> str | None:
         u = coord_units.get(name[:-5])
         return None if u is None else u + "/s"
     return coord_units.get(name)
+
+
+def _parameters(model, spec) -> tuple[dict, dict]:
+    """(start values, {name: (type, unit, description, variability)}) of the parameters:
+    control.py's defaults, or the spacecraft's ``[control]`` table ``spec`` (None: none)."""
+    pd, lqr = (spec.law(model) if spec is not None and spec.kind == k else None for k in ("pd", "lqr"))
+    pd, lqr = pd or pd_defaults(model), lqr or LQRLaw()
+    p = {"law": _LAWS[spec.kind] if spec is not None else 1}
+    meta = {"law": ("Integer", None, "control law: 0 off, 1 PD, 2 LQR", _TUNABLE)}
+    for g, unit, what in (("kp", "N.m/rad", "proportional"), ("kd", "N.m.s/rad", "derivative")):
+        for i, a in enumerate("xyz"):
+            p[f"{g}_{a}"] = float(getattr(pd, g)[i])
+            meta[f"{g}_{a}"] = ("Real", unit, f"PD {what} gain about body {a}", _TUNABLE)
+    for n, unit, text in (("q_angle", "1/rad2", "LQR weight of the libration angles"),
+                          ("q_rate", "s2/rad2", "LQR weight of the libration rates"),
+                          ("q_modal", "1/m2", "LQR weight of the generalized coordinates"),
+                          ("q_modal_rate", "s2/m2", "LQR weight of the generalized coordinate rates"),
+                          ("r_torque", "1/(N.m)2", "LQR weight of the torques")):
+        p[n] = float(getattr(lqr, n))
+        meta[n] = ("Real", unit, text, _FIXED)
+    p["torque_max"] = float(spec.torque_max) if spec is not None else 0.0
+    meta["torque_max"] = ("Real", "N.m", "saturation of each torque component; <= 0: none", _TUNABLE)
+    p["sample_period"] = float(spec.sample_period) if spec is not None else 0.0
+    meta["sample_period"] = ("Real", "s", "sample period; 0: sample at every communication point", _FIXED)
+    return p, meta
 
 
 class ControllerSlave(Fmi2Slave):
@@ -84,48 +113,21 @@ class ControllerSlave(Fmi2Slave):
         res = self.resources or _HERE
         with open(os.path.join(res, "spacecraft.toml"), encoding="utf-8") as f:
             self._toml = f.read()
-        sc = loads_spacecraft(self._toml, file="spacecraft.toml")
-        self._sc = sc
-        model = build(sc)
-        self._model = model
+        sc = self._sc = loads_spacecraft(self._toml, file="spacecraft.toml")
+        model = self._model = build(sc)
         self.description = f"flexfmu attitude controller for spacecraft '{sc.name}' (PD / LQR, saturation, sampling)"
         self._xnames = state_names(model)
         coord_units = {c.name: ("rad" if c.kind in ("torsion", "hinge") else "m") for c in model.layout.coordinates}
-        self._u_in = {n: 0.0 for n in self._xnames}
-        for n in ("pitch_ref", "roll_ref", "yaw_ref"):
-            self._u_in[n] = 0.0
-        J = np.maximum(np.diag(np.asarray(model.I_c, float)), 1e-9)   # central body inertia, body x, y, z
-        wn, zeta = 0.1, 0.7
-        self._p = {"law": 1}
-        meta = {"law": ("Integer", None, "control law: 0 off, 1 PD, 2 LQR", Fmi2Variability.tunable)}
-        for i, a in enumerate("xyz"):
-            self._p[f"kp_{a}"] = float(J[i] * wn * wn)
-            meta[f"kp_{a}"] = ("Real", "N.m/rad", f"PD proportional gain about body {a}", Fmi2Variability.tunable)
-        for i, a in enumerate("xyz"):
-            self._p[f"kd_{a}"] = float(2 * zeta * wn * J[i])
-            meta[f"kd_{a}"] = ("Real", "N.m.s/rad", f"PD derivative gain about body {a}", Fmi2Variability.tunable)
-        for n, v, unit, text in (("q_angle", 1e4, "1/rad2", "LQR weight of the libration angles"),
-                                 ("q_rate", 0.0, "s2/rad2", "LQR weight of the libration rates"),
-                                 ("q_modal", 0.0, "1/m2", "LQR weight of the generalized coordinates"),
-                                 ("q_modal_rate", 0.0, "s2/m2", "LQR weight of the generalized coordinate rates"),
-                                 ("r_torque", 1.0, "1/(N.m)2", "LQR weight of the torques")):
-            self._p[n] = v
-            meta[n] = ("Real", unit, text, Fmi2Variability.fixed)
-        self._p["torque_max"] = 0.0
-        meta["torque_max"] = ("Real", "N.m", "saturation of each torque component; <= 0: none", Fmi2Variability.tunable)
-        self._p["sample_period"] = 0.0
-        meta["sample_period"] = ("Real", "s", "sample period; 0: sample at every communication point",
-                                 Fmi2Variability.fixed)
-        self._par_meta = meta
+        self._u_in = {n: 0.0 for n in self._xnames + list(REFS)}
+        self._p, self._par_meta = _parameters(model, getattr(sc, "control", None))
         self._t0 = self._t = 0.0
         self._k = 0
         self._torque = [0.0, 0.0, 0.0]
         self._initialized = False
         self._error = ""
-        self._K = None
-        self._x_op = None
+        self._gain = None                                  # the LQR gain (control.LQRGain) of law 2
         self._variables: list[dict] = []
-        for n in list(self._u_in):
+        for n in self._u_in:
             ref = n.endswith("_ref")
             unit = "rad" if ref else _unit(n, coord_units)
             text = (f"set point of {n[:-4]}" if ref else f"measured {n} (connect the spacecraft output of that name)")
@@ -134,7 +136,7 @@ class ControllerSlave(Fmi2Slave):
                                 setter=(lambda v, n=n: self._u_in.__setitem__(n, float(v)))),
                            dict(type="Real", causality="input", variability="continuous", initial=None, start=0.0,
                                 unit=unit, description=text))
-        for n, (typ, unit, text, var) in meta.items():
+        for n, (typ, unit, text, var) in self._par_meta.items():
             cls = Integer if typ == "Integer" else Real
             self._register(cls(n, causality=Fmi2Causality.parameter, variability=var, initial=Fmi2Initial.exact,
                                description=text, getter=(lambda n=n: self._p[n]),
@@ -168,88 +170,53 @@ class ControllerSlave(Fmi2Slave):
             return
         self._p[name] = int(value) if self._par_meta[name][0] == "Integer" else float(value)
 
-    # ---------------------------------------------------------------- law
-    def _lqr(self):
-        from scipy.linalg import solve_continuous_are
+    # ---------------------------------------------------------------- law (flexfmu.control)
+    def _lqr_law(self) -> LQRLaw:
+        return LQRLaw(*(self._p[w] for w in LQRLaw.weights), torque_max=max(self._p["torque_max"], 0.0))
 
-        lin = linearize(self._model, self._sc.orbit.to_orbit())
-        n = self._model.layout.n
-        nx = lin.A.shape[0]
-        B = lin.B[:, :3]
-        q = np.zeros(nx)
-        q[0:3] = self._p["q_angle"]
-        q[3:3 + n] = self._p["q_modal"]
-        q[3 + n:6 + n] = self._p["q_rate"]
-        q[6 + n:6 + 2 * n] = self._p["q_modal_rate"]
-        R = self._p["r_torque"] * np.eye(3)
-        try:
-            P = solve_continuous_are(lin.A, B, np.diag(q), R)
-            K = np.linalg.solve(R, B.T @ P)
-            if not np.all(np.linalg.eigvals(lin.A - B @ K).real < 0):
-                raise np.linalg.LinAlgError("closed loop not stable")
-        except (np.linalg.LinAlgError, ValueError) as e:
-            idx = np.r_[0:3, 3 + n:6 + n]
-            Ar, Br = lin.A[np.ix_(idx, idx)], B[idx]
-            P = solve_continuous_are(Ar, Br, np.diag(q[idx]), R)
-            K = np.zeros((3, nx))
-            K[:, idx] = np.linalg.solve(R, Br.T @ P)
-            self.log(f"LQR on the full model failed ({e}); gain designed on the rigid libration", Fmi2Status.warning)
-        return K, lin.x_op.copy(), lin.u_op[:3].copy()
+    def _lqr(self):
+        """(K, x_op, u_op) of control.lqr_design with the weights (the native FMU's build-time gain)."""
+        g = lqr_design(self._model, self._lqr_law(), self._sc.orbit.to_orbit())
+        if g.rigid_only:
+            self.log(g.note, Fmi2Status.warning)
+        self._gain = g
+        return g.K, g.x_op, g.u_op
 
     def _law(self):
-        x = np.array([self._u_in[n] for n in self._xnames])
-        ref = np.array([self._u_in["pitch_ref"], self._u_in["roll_ref"], self._u_in["yaw_ref"]])
-        if not np.all(np.isfinite(x)) or not np.all(np.isfinite(ref)):
-            bad = [n for n, v in self._u_in.items() if not math.isfinite(v)]
+        """The torque [N.m] of the current inputs and parameters (ValueError naming a bad one)."""
+        bad = [n for n, v in self._u_in.items() if not math.isfinite(v)]
+        if bad:
             raise ValueError("non-finite input " + ", ".join(bad))
-        law = self._p["law"]
-        n = self._model.layout.n
+        law, tmax = self._p["law"], max(self._p["torque_max"], 0.0)
         if law == 0:
-            u = np.zeros(3)
-        elif law == 1:
-            e = x[0:3] - ref                               # pitch (x), roll (z), yaw (y): Euler angles
-            rates = x[3 + n:6 + n]
-            # body axes: pitch about x (orbit normal), roll about z (local horizontal), yaw about y (local vertical)
-            kp = np.array([self._p["kp_x"], self._p["kp_z"], self._p["kp_y"]])
-            kd = np.array([self._p["kd_x"], self._p["kd_z"], self._p["kd_y"]])
-            tau_prs = -kp * e - kd * rates
-            u = np.array([tau_prs[0], tau_prs[2], tau_prs[1]])
+            return [0.0, 0.0, 0.0]
+        if law == 1:
+            ctl = Controller(self._model, PDLaw(tuple(self._p[f"kp_{a}"] for a in "xyz"),
+                                                tuple(self._p[f"kd_{a}"] for a in "xyz"), tmax), None, tuple(self._xnames))
         elif law == 2:
-            dx = x - self._x_op
-            dx[0:3] -= ref
-            u = self._u_op - self._K @ dx
+            if self._gain is None:
+                self._lqr()
+            ctl = Controller(self._model, self._lqr_law(), self._gain, tuple(self._xnames))
         else:
             raise ValueError(f"law = {law}: must be 0, 1 or 2")
-        lim = self._p["torque_max"]
-        if lim > 0:
-            u = np.clip(u, -lim, lim)
-        return [float(v) for v in u]
+        return [float(v) for v in ctl.torque([self._u_in[n] for n in self._xnames], [self._u_in[n] for n in REFS])]
 
     def _output(self, i):
         self._update()
         return self._torque[i]
 
     def _update(self):
-        """Never raises (called from getReal): a failure is logged, the torque held, and the
-        next doStep returns False."""
-        try:
-            self._update_unsafe()
-        except Exception as e:  # noqa: BLE001
-            if not self._error:
-                self._error = f"{self.instance_name}: control law failed at t = {self._t:.9g} s: {e}"
-                self.log(self._error, Fmi2Status.error)
-
-    def _update_unsafe(self):
+        """The sample at the current time when due (zero-order hold between samples).  Never
+        raises (called from getReal): a failure is logged, the torque held, the next doStep fails."""
         if not self._initialized or self._error:
             return
-        ts = self._p["sample_period"]
-        if ts <= 0:
-            self._torque = self._law()
-            return
-        eps = 1e-9 * max(1.0, abs(self._t))
-        if self._t >= self._t0 + self._k * ts - eps:
-            self._torque = self._law()
-            self._k = int(math.floor((self._t - self._t0) / ts + 1e-9)) + 1
+        try:
+            if self._clock.due(self._t, self._k):
+                self._torque = self._law()
+                self._k = self._clock.next_index(self._t)
+        except Exception as e:  # noqa: BLE001
+            self._error = f"{self.instance_name}: control law failed at t = {self._t:.9g} s: {e}"
+            self.log(self._error, Fmi2Status.error)
 
     # ------------------------------------------------------------- FMI calls
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -266,9 +233,13 @@ class ControllerSlave(Fmi2Slave):
                 raise ValueError(f"parameter law = {self._p['law']!r}: must be 0 (off), 1 (PD) or 2 (LQR)")
             if self._p["sample_period"] < 0:
                 raise ValueError(f"parameter sample_period = {self._p['sample_period']!r} must be >= 0")
-            if self._p["r_torque"] <= 0:
-                raise ValueError(f"parameter r_torque = {self._p['r_torque']!r} must be > 0")
-            self._K, self._x_op, self._u_op = self._lqr() if self._p["law"] == 2 else (None, None, None)
+            for w in LQRLaw.weights:
+                if self._p[w] < 0 or (w == "r_torque" and self._p[w] <= 0):
+                    raise ValueError(f"parameter {w} = {self._p[w]!r} must be {'> 0' if w == 'r_torque' else '>= 0'}")
+            self._clock = SampleClock(self._p["sample_period"], self._t0)
+            self._gain = None
+            if self._p["law"] == 2:
+                self._lqr()
             self._k = 0
             self._initialized = True
             self._update()
@@ -283,8 +254,6 @@ class ControllerSlave(Fmi2Slave):
                 raise ValueError(f"refused: {self._error}")
             if not (math.isfinite(step_size) and step_size > 0):
                 raise ValueError(f"invalid communication step {step_size!r}")
-            if self._p["law"] == 2 and self._K is None:
-                self._K, self._x_op, self._u_op = self._lqr()
             self._t = float(current_time) + float(step_size)
             return True
         except Exception as e:  # noqa: BLE001 - the host must not crash
@@ -295,7 +264,8 @@ class ControllerSlave(Fmi2Slave):
     def _get_fmu_state(self):
         st = {k: (dict(v) if isinstance(v, dict) else (list(v) if isinstance(v, list) else v))
               for k, v in ((k, getattr(self, k)) for k in _STATE_KEYS)}
-        st["_gain"] = None if self._K is None else [self._K.tolist(), self._x_op.tolist(), self._u_op.tolist()]
+        g = self._gain
+        st["_gain"] = None if g is None else [g.K.tolist(), g.x_op.tolist(), g.u_op.tolist(), g.rigid_only, g.note]
         st.update(self._state_identity())
         return st
 
@@ -315,8 +285,9 @@ class ControllerSlave(Fmi2Slave):
             v = state[k]
             setattr(self, k, dict(v) if isinstance(v, dict) else (list(v) if isinstance(v, list) else v))
         g = state.get("_gain")
-        self._K, self._x_op, self._u_op = (None, None, None) if g is None else (np.array(g[0]), np.array(g[1]),
-                                                                              np.array(g[2]))
+        self._gain = None if g is None else LQRGain(np.array(g[0]), np.array(g[1]), np.array(g[2]), *g[3:])
+        if self._initialized:
+            self._clock = SampleClock(self._p["sample_period"], self._t0)
 
     @staticmethod
     def _fmu_state_to_bytes(state) -> bytes:

@@ -87,7 +87,7 @@ FINGERPRINT_PLACEHOLDER = "0x0123456789abcdefULL /* @FINGERPRINT@ */"
 BUILD_INFO = "flexfmu_build.json"
 NATIVE_KIND = "spacecraft-native"
 # the parts of flexfmu a native FMU's tables are computed from (its rebuild fingerprint)
-FINGERPRINTED = ("config", "data", "dynamics", "fem", "native", "fmi/spacecraft_slave.py", "fmi/slavebase.py",
+FINGERPRINTED = ("config", "data", "dynamics", "fem", "native", "loads", "fmi/spacecraft_slave.py", "fmi/slavebase.py",
                  "fmi/native_build.py", "fmi/native_md3.py", "fmi/build.py", "simulate.py", "orbit.py")
 # units the states and derivatives add to the slave's
 EXTRA_UNITS = {"1/s": ({"s": -1}, 1.0, [])}
@@ -132,7 +132,7 @@ def _source_text(spacecraft: Union[str, Path], overrides: Optional[Mapping[str, 
         sc = loads_spacecraft(text, file=str(path))
     from ..loads.registry import refuse_in_fmu
 
-    refuse_in_fmu(sc, str(path))                         # [[environment]] / [[actuators]]: not in FMUs yet
+    refuse_in_fmu(sc, str(path))                         # load schedules (on): not in FMUs
     return text, str(path), sc
 
 
@@ -172,10 +172,14 @@ class _Tables:
     damp_patch: list                # (offset, unit)
     deploys: list                   # (name, L, rigid_below, flexible)
     block: Any                      # flexfmu.native.Block
+    loads: tuple                    # (fl iv, fl dv, n load inputs, fp_orbit constants): _loads_data
+    tables: tuple                   # (tables, doubles, break times) of the [[loads]] time tables: _table_data
 
 
-def _input_roles(model, slave_vars) -> list:
-    """(name, role, index, start, nominal) of the slave's inputs, in value-reference order."""
+def _input_roles(model, slave_vars, env=None) -> list:
+    """(name, role, index, start, nominal) of the slave's inputs, in value-reference order (``env``:
+    the model's loads, whose inputs are FFM_IN_LOAD)."""
+    loads = {v.name: v.offset for v in env.fmu_inputs()} if env is not None else {}
     coord = {f"{c.name}.Q": i for i, c in enumerate(model.layout.coordinates)}
     wheel = {f"{w}.torque": i for i, w in enumerate(model.layout.wheel_names)}
     out = []
@@ -195,13 +199,18 @@ def _input_roles(model, slave_vars) -> list:
             out.append((n, "FFM_IN_Q", coord[n], start, 1.0))
         elif n in wheel:
             out.append((n, "FFM_IN_WHEEL", wheel[n], start, 1.0))
+        elif n in loads:
+            out.append((n, "FFM_IN_LOAD", loads[n], start, abs(start) or 1.0))
         else:
             raise NativeBuildError(f"input {n!r} of the spacecraft slave has no native equivalent")
     return out
 
 
-def _param_roles(model, slave_vars, damp_names) -> list:
-    """(name, type, tunable, role, index, start) of the slave's parameters, in value-reference order."""
+def _param_roles(model, slave_vars, damp_names, env=None) -> list:
+    """(name, type, tunable, role, index, start, check) of the slave's parameters, in value-reference
+    order (``env``: the model's loads, whose parameters are FFM_PAR_LOAD at their loads-data offset)."""
+    loads = {v.name: v for v in env.fmu_parameters()} if env is not None else {}
+    checks = {"": "FFM_CHECK_FINITE", "nonneg": "FFM_CHECK_NONNEG", "unit": "FFM_CHECK_UNIT"}
     tips = {f"{t}0": j for j, t in enumerate(model.tips)}
     deploy = {f"{dm.name}.{r}": (d, r) for d, dm in enumerate(model.deploying) for r in DEPLOY_ROLES}
     damp = {f"{name}.damping_ratio": g for g, name in enumerate(damp_names)}
@@ -228,17 +237,19 @@ def _param_roles(model, slave_vars, damp_names) -> list:
             role, index = "FFM_PAR_DAMPING", damp[n]
         elif n in fixed:
             role, index = fixed[n], 0
+        elif n in loads:
+            role, index = "FFM_PAR_LOAD", loads[n].offset
         else:
             raise NativeBuildError(f"parameter {n!r} of the spacecraft slave has no native equivalent")
-        out.append((n, typ, tunable, role, index, start))
+        out.append((n, typ, tunable, role, index, start, checks[loads[n].check] if n in loads else "FFM_CHECK_FINITE"))
     return out
 
 
 def _state_variables(model, first_vr: int) -> tuple[list, list]:
     """(state variable dicts, derivative variable dicts) of model exchange, value references from first_vr."""
-    from ..dynamics.outputs import output_specs
+    from ..dynamics.outputs import core_output_specs
 
-    spec = {s.name: s for s in output_specs(model)}
+    spec = {s.name: s for s in core_output_specs(model)}
     lay = model.layout
     rows = [(f"q{i}", spec[f"q{i}"]) for i in range(4)] + [(f"omega_{a}", spec[f"omega_{a}"]) for a in "xyz"]
     rows += [(c.name, spec[c.name]) for c in lay.coordinates] + [(f"{c.name}_rate", spec[f"{c.name}_rate"])
@@ -388,9 +399,10 @@ def _damping_patches(text, file, model, block, damp_names):
     return first, patches
 
 
-def _derivative_dependencies(model, inputs) -> list:
+def _derivative_dependencies(model, inputs, env=None, orbit=None) -> list:
     """Per state derivative: the state indices and input indices it depends on, found by
-    perturbing each at two generic states (mid-deployment when members deploy)."""
+    perturbing each at two generic states (mid-deployment when members deploy).  With loads
+    (``env`` on ``orbit``) the compiled core evaluates the derivatives (the loads are in C only)."""
     from ..dynamics.eom import Inputs, derivative
 
     lay = model.layout
@@ -408,6 +420,7 @@ def _derivative_dependencies(model, inputs) -> list:
         torque = np.zeros(3)
         Q, wheel = np.zeros(lay.n), np.zeros(lay.n_wheels)
         thd = n2 = 0.0
+        u_loads = np.zeros(env.n_inputs if env is not None else 0)
         for (name, role, index, _, _), val in zip(inputs, u):
             if role in ("FFM_IN_TORQUE_DIST", "FFM_IN_TORQUE_CTRL"):
                 torque[index] += val
@@ -417,9 +430,24 @@ def _derivative_dependencies(model, inputs) -> list:
                 n2 = val
             elif role == "FFM_IN_Q":
                 Q[index] = val
+            elif role == "FFM_IN_LOAD":
+                u_loads[index] = val
             else:
                 wheel[index] = val
-        return derivative(model, t, x, Inputs(torque, Q, wheel), thd, n2)[0]
+        if loads is None:
+            return derivative(model, t, x, Inputs(torque, Q, wheel), thd, n2)[0]
+        loads.set_inputs(u_loads)
+        return np.array(core.derivative(t, x, Inputs(torque, Q, wheel), thd, n2)[0])
+
+    core = loads = None
+    if env is not None:
+        from ..loads.native import NativeLoads
+        from ..native import Core
+
+        core, loads = Core(model), NativeLoads(env, orbit)
+        loads.attach(core)
+        theta, _, _, R, _ = orbit.state_scalar(t)
+        loads.set_orbit_state(theta, R)
 
     for _ in range(2):
         x = 0.05 * rng.standard_normal(size)
@@ -440,7 +468,7 @@ def _derivative_dependencies(model, inputs) -> list:
 
 
 def _tables(text, file, sc, slave) -> _Tables:
-    from ..dynamics.outputs import needs_dynamics, output_names
+    from ..dynamics.outputs import core_output_specs, needs_dynamics
     from ..dynamics.structure import build
     from ..native import pack
     from ..simulate import absolute_tolerances
@@ -452,14 +480,18 @@ def _tables(text, file, sc, slave) -> _Tables:
     if vrs != list(range(len(vrs))):
         raise NativeBuildError("the slave's value references are not 0 .. N-1: the native variable table needs them "
                                "contiguous")
-    inputs = _input_roles(model, slave_vars)
+    from ..loads import registry
+
+    env = registry.resolve(model)
+    inputs = _input_roles(model, slave_vars, env)
     damp_names = _damped_members(slave_vars)
-    params = _param_roles(model, slave_vars, damp_names)
-    names = output_names(model)
-    dyn = needs_dynamics(model)
+    params = _param_roles(model, slave_vars, damp_names, env)
+    names = [s.name for s in core_output_specs(model)]     # the core's outputs: the FMU's
+    dyn = needs_dynamics(model)[:len(names)]
     out_names = [v["name"] for v in slave_vars if v["causality"] == "output"]
     if out_names != names:
-        raise NativeBuildError("the slave's outputs are not flexfmu.dynamics.outputs.output_names in order")
+        raise NativeBuildError("the slave's outputs are not flexfmu.dynamics.outputs.core_output_specs in order "
+                               "(an output group added with register_group is not computed by the core)")
     outputs = [(n, int(d)) for n, d in zip(names, dyn)]
     states, derivs = _state_variables(model, len(slave_vars))
     kinds = {"input": ("FFM_VAR_INPUT", [i[0] for i in inputs]), "parameter": ("FFM_VAR_PARAM", [p[0] for p in params]),
@@ -475,14 +507,61 @@ def _tables(text, file, sc, slave) -> _Tables:
     deploys = []
     for dm in model.deploying:
         mem = sc.member(dm.name)
-        deploys.append((dm.name, float(mem.length), float(mem.rigid_below), int(mem.flexible)))
-    deps = _derivative_dependencies(model, inputs)
+        # the longest deployable length: all of the material less the channel to the stowage point
+        deploys.append((dm.name, float(mem.length - mem.channel_length()), float(mem.rigid_below), int(mem.flexible)))
+    orbit = sc.orbit.to_orbit()
+    deps = _derivative_dependencies(model, inputs, env, orbit)
     for d, (dx, du) in zip(derivs, deps):
         d["dependencies"] = [states[j]["name"] for j in dx] + [inputs[j][0] for j in du]
     return _Tables(model=model, variables=slave_vars + states + derivs, n_slave=len(slave_vars), inputs=inputs,
                    params=params, outputs=outputs, var_kind=var_kind, state_names=[s["name"] for s in states],
                    atol=absolute_tolerances(model), nominal=_nominals(model, theta0), tips=tips, tip_shape=tip_shape,
-                   damp_first=damp_first, damp_patch=damp_patch, deploys=deploys, block=block)
+                   damp_first=damp_first, damp_patch=damp_patch, deploys=deploys, block=block,
+                   loads=_loads_data(env, orbit), tables=_table_data(model))
+
+
+def _table_data(model) -> tuple:
+    """(tables (coord, linear, n, off, dir), doubles (times then values per table), break times) of the
+    [[loads]] time tables for ffm_data.c: every shape as a table (a step: one held row; a pulse: the
+    value held from start, 0 from start + duration), checked against Load.value_at."""
+    from ..loads.table import Load
+
+    names = [c.name for c in model.layout.coordinates]
+    tables, data, breaks = [], [], set()
+    for ld in model.spacecraft.loads:
+        if ld.shape == "step":
+            ts, vs, linear = (ld.time,), (ld.value,), 0
+        elif ld.shape == "pulse":
+            ts, vs, linear = (ld.start, ld.start + ld.duration), (ld.value, 0.0), 0
+        else:
+            ts, vs, linear = ld.times, ld.values, int(ld.interpolation == "linear" and len(ld.times) > 1)
+        as_table = Load(torque=ld.torque, coordinate=ld.coordinate, times=ts, values=vs,
+                        interpolation="linear" if linear else "constant")
+        probe = sorted({*ts, *(t + 0.5 for t in ts), *(max(t - 0.5, 0.0) for t in ts)})
+        if any(as_table.value_at(t) != ld.value_at(t) for t in probe):   # pragma: no cover - a table.py change
+            raise NativeBuildError(f"the {ld.shape} load on {ld.target} has no exact table form")
+        coord = names.index(ld.coordinate) if ld.coordinate is not None else -1
+        d = (0.0, 0.0, 0.0) if ld.coordinate is not None else tuple(float(v) for v in ld.direction_B)
+        tables.append((coord, linear, len(ts), len(data), d))
+        data += [float(t) for t in ts] + [float(v) for v in vs]
+        breaks |= {float(b) for b in ld.breaks()}
+    return tables, data, sorted(breaks)
+
+
+def _loads_data(env, orbit) -> tuple:
+    """(iv, dv, n_inputs, orbit constants) of the loads for ffm_data.c: Environment.packed with the C
+    registry's kind indices, and the fp_orbit their centre of mass moves on; empty without loads."""
+    from .. import native
+
+    o = native.Orbit.of(orbit)
+    consts = [float(getattr(o, f)) for f, _ in native.Orbit._fields_]
+    if env is None:
+        return [], [], 0, consts
+    from ..loads.native import _lib
+
+    lib = _lib()
+    iv, dv = env.packed(lambda k: lib.fl_kind_index(k.encode()))
+    return [int(v) for v in iv], [float(v) for v in dv], env.n_inputs, consts
 
 
 # ------------------------------------------------------------------------------ ffm_data.c
@@ -519,7 +598,8 @@ def _c_data(tb: _Tables, model_identifier: str, model_name: str, stop_time: floa
     parts.append(_c_array("ffm_input", "INPUTS", tb.inputs,
                           lambda i: f"{{{_c_string(i[0])}, {i[1]}, {i[2]}, {_c_double(i[3])}, {_c_double(i[4])}}}", 1))
     parts.append(_c_array("ffm_param", "PARAMS", tb.params,
-                          lambda p: f"{{{_c_string(p[0])}, {p[1]}, {p[2]}, {p[3]}, {p[4]}, {_c_double(p[5])}}}", 1))
+                          lambda p: f"{{{_c_string(p[0])}, {p[1]}, {p[2]}, {p[3]}, {p[4]}, {_c_double(p[5])}, {p[6]}}}",
+                          1))
     parts.append(_c_array("ffm_output", "OUTPUTS", tb.outputs, lambda o: f"{{{_c_string(o[0])}, {o[1]}}}", 3))
     parts.append(_c_array("char *const", "STATE_NAMES", tb.state_names, _c_string, 4))
     parts.append(_c_array("char *const", "DERIV_NAMES", [f"der({s})" for s in tb.state_names], _c_string, 4))
@@ -533,6 +613,14 @@ def _c_data(tb: _Tables, model_identifier: str, model_name: str, stop_time: floa
     parts.append(_c_array("double", "TIP_SHAPE", list(tb.tip_shape.ravel()), _c_double))
     parts.append(_c_array("int32_t", "DAMP_FIRST", tb.damp_first, str, 12))
     parts.append(_c_array("ffm_patch", "DAMP_PATCH", tb.damp_patch, lambda p: f"{{{p[0]}, {_c_double(p[1])}}}", 2))
+    fl_iv, fl_dv, n_fl_inputs, orbit = tb.loads
+    tabs, tab_data, tab_bp = tb.tables
+    parts.append(_c_array("ffm_table", "TABLES", tabs, lambda t: f"{{{t[0]}, {t[1]}, {t[2]}, {t[3]}, "
+                          f"{{{', '.join(map(_c_double, t[4]))}}}}}", 1))
+    parts.append(_c_array("double", "TABLE_DATA", tab_data, _c_double, 4))
+    parts.append(_c_array("double", "TABLE_BP", tab_bp, _c_double, 4))
+    parts.append(_c_array("int32_t", "FL_IV", fl_iv, str, 12))
+    parts.append(_c_array("double", "FL_DV", fl_dv, _c_double, 4))
     parts.append(_c_array("ffm_deploy", "DEPLOYS", tb.deploys,
                           lambda d: f"{{{_c_string(d[0])}, {_c_double(d[1])}, {_c_double(d[2])}, {d[3]}}}", 1))
     fields = [
@@ -550,6 +638,10 @@ def _c_data(tb: _Tables, model_identifier: str, model_name: str, stop_time: floa
         ("n_damp", str(len(tb.damp_first) - 1)), ("damp_first", "DAMP_FIRST"), ("damp_patch", "DAMP_PATCH"),
         ("deploys", "DEPLOYS"), ("max_tip_fraction", _c_double(MAX_TIP_FRACTION)),
         ("stop_time_default", _c_double(stop_time)),
+        ("fl_iv", "FL_IV"), ("n_fl_iv", str(len(fl_iv))), ("fl_dv", "FL_DV"), ("n_fl_dv", str(len(fl_dv))),
+        ("n_fl_inputs", str(n_fl_inputs)), ("loads_orbit", "{" + ", ".join(map(_c_double, orbit)) + "}"),
+        ("n_tables", str(len(tabs))), ("tables", "TABLES"), ("table_data", "TABLE_DATA"),
+        ("n_table_bp", str(len(tab_bp))), ("table_bp", "TABLE_BP"),
     ]
     parts.append("\nconst ffm_desc ffm_model = {\n" + ",\n".join(f"    .{k} = {v}" for k, v in fields) + "\n};\n")
     return "".join(parts)

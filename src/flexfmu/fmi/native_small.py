@@ -1,6 +1,9 @@
-"""Build the native orbit and controller FMUs: FMI 2.0 co-simulation, compiled C (no Python at
-run time), with the variables, units, descriptions and ``<ModelStructure>`` of their pythonfmu
-twins (``orbit_slave.py``, ``controller_slave.py``).
+"""Build the native orbit and controller FMUs: FMI 2.0 (or, ``fmi_version=3``, FMI 3.0)
+co-simulation, compiled C (no Python at run time), with the variables, units, descriptions and
+``<ModelStructure>`` of their pythonfmu twins (``orbit_slave.py``, ``controller_slave.py``).
+FMI 3.0: the layer ``simple_fmu/sfm_fmi3.c`` over the same models, the model description by
+:func:`model_description_3` (plus the independent ``time``), ``sources/buildDescription.xml``,
+``binaries/x86_64-linux/``.
 
     from flexfmu.fmi.native_small import build_native_orbit_fmu, build_native_controller_fmu
     build_native_orbit_fmu("fmus/native")                  # -> fmus/native/orbit.fmu
@@ -28,7 +31,7 @@ import uuid
 from pathlib import Path
 from typing import Mapping, Optional, Union
 from xml.dom.minidom import parseString
-from xml.etree.ElementTree import SubElement, fromstring, tostring
+from xml.etree.ElementTree import Element, SubElement, fromstring, tostring
 
 from ..native import build as core_build
 from .build import _build_lock, _ident, _write_atomically, model_description_xml
@@ -37,7 +40,12 @@ from .native_build import (CORE_DIR, NativeBuildError, _c_array, _c_double, _c_s
 
 SIMPLE_DIR = CORE_DIR / "simple_fmu"
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-LAYER_FILES = ("sfm_fmi2.c", "sfm.h")
+FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+LAYER = {2: "sfm_fmi2.c", 3: "sfm_fmi3.c"}         # the FMI layer of each version, over the same models
+LAYER_FILES = ("sfm_fmi2.c", "sfm_fmi3.c", "sfm.h")
+HEADERS = {2: ("fmi2", FMI2_HEADERS), 3: ("fmi3", FMI3_HEADERS)}
+FMI3_CATEGORIES = (("logStatusWarning", "warnings"), ("logStatusDiscard", "fmi3Discard"),
+                   ("logStatusError", "errors"), ("logStatusFatal", "fatal errors"), ("logAll", "every message"))
 MODEL_FILES = {"orbit": ("orbit_fmu", "orbit_model.c"), "controller": ("controller_fmu", "controller_model.c")}
 DATA_SOURCE = "sfm_data.c"
 BUILD_INFO = "flexfmu_build.json"
@@ -132,9 +140,10 @@ def _native_md(md: bytes, sources: list[str]) -> bytes:
     return parseString(tostring(root, "UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
 
 
-def _fingerprint(kind: str, toml_text: Optional[str], weights: Mapping[str, float]) -> str:
+def _fingerprint(kind: str, toml_text: Optional[str], weights: Mapping[str, float], fmi_version: int = 2) -> str:
     """sha256 of what the FMU is built from: the C files, this builder, the slave and the TOML."""
-    h = hashlib.sha256(f"native-{kind}\0{' '.join(compile_flags())}\0".encode())
+    h = hashlib.sha256(f"native-{kind}\0{' '.join(compile_flags())}\0".encode()
+                       + (f"fmi{fmi_version}\0".encode() if fmi_version != 2 else b""))
     h.update((toml_text or "").encode() + b"\0" + json.dumps(dict(weights), sort_keys=True).encode())
     here = Path(__file__).resolve().parent
     files = [SIMPLE_DIR / f for f in LAYER_FILES] + [CORE_DIR / MODEL_FILES[kind][0] / MODEL_FILES[kind][1]]
@@ -142,6 +151,7 @@ def _fingerprint(kind: str, toml_text: Optional[str], weights: Mapping[str, floa
     if kind == "orbit":
         files.append(here.parent / "orbit.py")
     else:
+        files.append(here.parent / "control.py")        # the LQR design (control.lqr_design)
         files += sorted(p for d in ("dynamics", "config", "data") for p in (here.parent / d).rglob("*")
                         if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc")
     for f in files:
@@ -149,8 +159,31 @@ def _fingerprint(kind: str, toml_text: Optional[str], weights: Mapping[str, floa
     return h.hexdigest()
 
 
+def native_small_is_current(path: Union[str, Path], kind: str, toml_text: Optional[str] = None,
+                            weights: Optional[Mapping[str, float]] = None, fmi_version: int = 2) -> bool:
+    """Whether the native ``kind`` ("orbit" or "controller") FMU at ``path`` was built by these
+    sources for ``fmi_version``, with ``weights`` (default: none, the slave's own) and, given
+    ``toml_text``, for that spacecraft description.  False for another kind, an FMU without build
+    information or unreadable."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            info = json.loads(z.read(f"resources/{BUILD_INFO}"))
+            names = set(z.namelist())
+            embedded = (z.read("resources/spacecraft.toml").decode("utf-8")
+                        if "resources/spacecraft.toml" in names else None)
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        return False
+    if info.get("kind") != f"{kind}-native" or info.get("weights", {}) != dict(weights or {}):
+        return False
+    if info.get("fmi_version", 2) != fmi_version or (toml_text is not None and embedded != toml_text):
+        return False
+    return info.get("fingerprint") == _fingerprint(kind, embedded, dict(weights or {}), fmi_version)
+
+
 def _build(kind: str, dest: Path, model_identifier: str, model_name: str, slave, idata, data, note: str,
-           toml_text: Optional[str], weights: Mapping[str, float], work: Path) -> Path:
+           toml_text: Optional[str], weights: Mapping[str, float], work: Path, fmi_version: int = 2) -> Path:
     from importlib.metadata import PackageNotFoundError, version
 
     try:
@@ -165,24 +198,29 @@ def _build(kind: str, dest: Path, model_identifier: str, model_name: str, slave,
     stage = work / "fmu"
     src = stage / "sources"
     src.mkdir(parents=True)
-    for f in LAYER_FILES:
+    for f in (LAYER[fmi_version], "sfm.h"):
         shutil.copy2(SIMPLE_DIR / f, src / f)
-    for f in FMI2_HEADERS:
-        shutil.copy2(CORE_DIR / "fmi2" / f, src / f)
+    header_dir, headers = HEADERS[fmi_version]
+    for f in headers:
+        shutil.copy2(CORE_DIR / header_dir / f, src / f)
     folder, model_c = MODEL_FILES[kind]
     shutil.copy2(CORE_DIR / folder / model_c, src / model_c)
-    sources = ["sfm_fmi2.c", model_c, DATA_SOURCE]
+    sources = [LAYER[fmi_version], model_c, DATA_SOURCE]
     data_text = _c_data(kind, model_identifier, variables, idata, data, note)
     (src / DATA_SOURCE).write_text(data_text, encoding="utf-8")
+    md_args = dict(model_name=model_name, model_identifier=model_identifier, description=description,
+                   variables=variables, initial_deps=initial_deps, output_deps=output_deps,
+                   default_experiment=EXPERIMENT[kind], generation_tool=f"flexfmu {ff_version} (native, C)")
 
     def md_of(guid: str) -> bytes:
-        md = model_description_xml(model_name=model_name, model_identifier=model_identifier, guid=guid,
-                                   description=description, variables=variables, initial_deps=initial_deps,
-                                   output_deps=output_deps, log_categories=log_categories,
-                                   default_experiment=EXPERIMENT[kind],
-                                   generation_tool=f"flexfmu {ff_version} (native, C)")
-        return _native_md(md, sources)
+        if fmi_version == 3:
+            return model_description_3(token=guid, **md_args)
+        return _native_md(model_description_xml(guid=guid, log_categories=log_categories, **md_args), sources)
 
+    if fmi_version == 3:
+        from .native_md3 import build_description_3
+
+        (src / "buildDescription.xml").write_bytes(build_description_3(model_identifier, sources))
     h = hashlib.sha256()
     for p in sorted(src.iterdir()):
         h.update(p.name.encode() + b"\0" + hashlib.sha256(p.read_bytes()).digest())
@@ -197,16 +235,18 @@ def _build(kind: str, dest: Path, model_identifier: str, model_name: str, slave,
     res.mkdir()
     if toml_text is not None:
         (res / "spacecraft.toml").write_text(toml_text, encoding="utf-8")
-    (res / BUILD_INFO).write_text(json.dumps({"kind": f"{kind}-native", "guid": guid, "weights": dict(weights),
-                                              "fingerprint": _fingerprint(kind, toml_text, weights)},
-                                             indent=1, sort_keys=True), encoding="utf-8")
-    bindir = stage / "binaries" / _platform_dir(2)
+    info = {"kind": f"{kind}-native", "guid": guid, "weights": dict(weights),
+            "fingerprint": _fingerprint(kind, toml_text, weights, fmi_version)}
+    if fmi_version != 2:        # an FMU without the key is FMI 2.0 (as the spacecraft FMUs' build info)
+        info["fmi_version"] = fmi_version
+    (res / BUILD_INFO).write_text(json.dumps(info, indent=1, sort_keys=True), encoding="utf-8")
+    bindir = stage / "binaries" / _platform_dir(fmi_version)
     bindir.mkdir(parents=True)
     cc = core_build.find_compiler()
     if cc is None:
         raise NativeBuildError("no C compiler found (set CC, or install cc/gcc/clang): a native FMU is compiled")
     exports = work / "exports.map"
-    exports.write_text("{\n  global: fmi2*;\n  local: *;\n};\n", encoding="ascii")
+    exports.write_text(f"{{\n  global: fmi{fmi_version}*;\n  local: *;\n}};\n", encoding="ascii")
     import platform
 
     link = [f"-Wl,--version-script={exports}", "-Wl,-z,defs", "-Wl,--as-needed"] if platform.system() == "Linux" else []
@@ -217,15 +257,80 @@ def _build(kind: str, dest: Path, model_identifier: str, model_name: str, slave,
     return dest
 
 
-def build_native_orbit_fmu(out_dir: Union[str, Path] = "fmus/native") -> Path:
-    """The native Keplerian orbit FMU -> ``out_dir/orbit.fmu`` (FMI 2.0 co-simulation)."""
+def model_description_3(*, model_name: str, model_identifier: str, token: str, description: str,
+                        variables: list[dict], initial_deps: dict, output_deps: Optional[dict],
+                        default_experiment: dict, generation_tool: str) -> bytes:
+    """The FMI 3.0 modelDescription.xml (bytes) of a small native co-simulation FMU: the pythonfmu
+    slave's variables (Real as ``<Float64>``, Integer as ``<Int32>``, value references kept), the
+    independent ``time`` after them (FMI 3.0 requires one), and the FMI 2.0 ``<ModelStructure>``
+    as ``<Output>`` / ``<InitialUnknown>`` by value reference."""
+    from .build import UNITS, _fmt, _units_xml
+
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "3.0", "modelName": model_name, "instantiationToken": token, "description": description,
+        "author": "flexfmu", "generationTool": generation_tool, "variableNamingConvention": "structured"})
+    SubElement(root, "CoSimulation", {
+        "modelIdentifier": model_identifier, "needsExecutionTool": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUState": "true",
+        "canSerializeFMUState": "true", "providesDirectionalDerivatives": "false",
+        "providesAdjointDerivatives": "false", "providesPerElementDependencies": "false",
+        "canHandleVariableCommunicationStepSize": "true", "maxOutputDerivativeOrder": "0",
+        "providesIntermediateUpdate": "false", "mightReturnEarlyFromDoStep": "false",
+        "canReturnEarlyAfterIntermediateUpdate": "false", "hasEventMode": "false",
+        "providesEvaluateDiscreteStates": "false"})
+    _units_xml(root, [v.get("unit") for v in variables] + ["s"])
+    lc = SubElement(root, "LogCategories")
+    for name, text in FMI3_CATEGORIES:
+        SubElement(lc, "Category", name=name, description=text)
+    SubElement(root, "DefaultExperiment", {k: _fmt(v) for k, v in default_experiment.items()})
+    mv = SubElement(root, "ModelVariables")
+    ordered = sorted(variables, key=lambda v: v["valueReference"])
+    vr = {v["name"]: v["valueReference"] for v in ordered}
+    for v in ordered:
+        if v["type"] not in ("Real", "Integer"):
+            raise NativeBuildError(f"variable {v['name']!r} ({v['type']}) has no native FMI 3.0 equivalent")
+        attrs = {"name": v["name"], "valueReference": str(v["valueReference"]), "description": v["description"],
+                 "causality": v["causality"], "variability": v["variability"]}
+        if v.get("initial"):
+            attrs["initial"] = v["initial"]
+        if v.get("start") is not None:
+            attrs["start"] = _fmt(int(v["start"]) if v["type"] == "Integer" else float(v["start"]))
+        if v["type"] == "Real" and v.get("unit"):
+            attrs["unit"] = v["unit"]
+            if UNITS[v["unit"]][2] and v["unit"].startswith("rad"):
+                attrs["displayUnit"] = UNITS[v["unit"]][2][0][0]
+        SubElement(mv, "Float64" if v["type"] == "Real" else "Int32", attrs)
+    SubElement(mv, "Float64", {"name": "time", "valueReference": str(len(ordered)), "description": "simulation time",
+                               "causality": "independent", "variability": "continuous", "unit": "s"})
+    ms = SubElement(root, "ModelStructure")
+    outs = [v for v in ordered if v["causality"] == "output"]
+    for v in outs:
+        deps = sorted(vr[d] for d in (output_deps or {}).get(v["name"], []))
+        SubElement(ms, "Output", valueReference=str(v["valueReference"]), dependencies=" ".join(map(str, deps)))
+    for v in outs:
+        deps = sorted(vr[d] for d in initial_deps.get(v["name"], []))
+        SubElement(ms, "InitialUnknown", valueReference=str(v["valueReference"]), dependencies=" ".join(map(str, deps)))
+    return parseString(tostring(root, "UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def _check_version(fmi_version: int) -> None:
+    if fmi_version not in LAYER:
+        raise ValueError(f"fmi_version = {fmi_version!r}: the native orbit and controller FMUs are FMI 2.0 or 3.0 "
+                         "(2 or 3)")
+
+
+def build_native_orbit_fmu(out_dir: Union[str, Path] = "fmus/native", fmi_version: int = 2) -> Path:
+    """The native Keplerian orbit FMU -> ``out_dir/orbit.fmu`` (FMI 2.0 co-simulation, or FMI 3.0
+    with ``fmi_version=3``)."""
+    _check_version(fmi_version)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     dest = out / "orbit.fmu"
     with _build_lock(out, "orbit"), tempfile.TemporaryDirectory(prefix="flexfmu_native_orbit_") as td:
         work = Path(td)
         slave = _orbit_slave(work)
-        return _build("orbit", dest, "flexfmu_orbit_native", "flexfmu_orbit", slave, [0], [0.0], "", None, {}, work)
+        ident = "flexfmu_orbit_native" + ("3" if fmi_version == 3 else "")
+        return _build("orbit", dest, ident, "flexfmu_orbit", slave, [0], [0.0], "", None, {}, work, fmi_version)
 
 
 def lqr_tables(slave) -> tuple[list[int], list[float], str]:
@@ -255,13 +360,15 @@ def lqr_tables(slave) -> tuple[list[int], list[float], str]:
 
 
 def build_native_controller_fmu(out_dir: Union[str, Path] = "fmus/native", spacecraft: Union[str, Path] = "sfu",
-                                weights: Optional[Mapping[str, float]] = None) -> Path:
+                                weights: Optional[Mapping[str, float]] = None, fmi_version: int = 2) -> Path:
     """The native attitude controller FMU of a spacecraft -> ``out_dir/controller.fmu`` (built-in
     ``sfu``) or ``out_dir/<name>_controller.fmu``; ``weights`` (q_angle, q_rate, q_modal,
     q_modal_rate, r_torque) replace the slave's defaults in the LQR design and become the
-    parameters' start values.  ConfigError for an unknown spacecraft, NativeBuildError otherwise."""
+    parameters' start values; ``fmi_version=3``: FMI 3.0 co-simulation.  ConfigError for an unknown
+    spacecraft, NativeBuildError otherwise."""
     from ..config import builtin_names, builtin_path, load_spacecraft
 
+    _check_version(fmi_version)
     src = str(spacecraft)
     sc = load_spacecraft(src)
     path = builtin_path(src) if src in builtin_names() else Path(src)
@@ -276,5 +383,6 @@ def build_native_controller_fmu(out_dir: Union[str, Path] = "fmus/native", space
         work = Path(td)
         slave, _ = _controller_slave(work, text, weights)
         idata, data, note = lqr_tables(slave)
-        return _build("controller", dest, f"flexfmu_{ident}_controller_native", f"flexfmu_{ident}_controller", slave,
-                      idata, data, note, text, weights, work)
+        model_identifier = f"flexfmu_{ident}_controller_native" + ("3" if fmi_version == 3 else "")
+        return _build("controller", dest, model_identifier, f"flexfmu_{ident}_controller", slave,
+                      idata, data, note, text, weights, work, fmi_version)

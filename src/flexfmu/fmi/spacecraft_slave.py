@@ -30,6 +30,16 @@ parameters ``pitch0`` ... ``yaw_rate0``, ``<tip>0`` per tip deflection output,
 ``<m>.deploy_*`` per deploying member, ``stiffening``, ``rtol``,
 ``tumble_limit``; outputs: every :func:`flexfmu.dynamics.outputs.output_specs` name.
 
+Environment and actuator loads (``[[environment]]``, ``[[actuators]]``, flexfmu.loads): each
+load's inputs are FMU inputs ``<load>.<input>`` (the Sun direction, the density, the throttle,
+the dipole, the gimbal motion) and its main parameters tunable parameters ``<load>.<parameter>``
+(:meth:`flexfmu.loads.registry.Environment.fmu_inputs` / ``fmu_parameters``); they are evaluated
+by the compiled core only (the Python path refuses them at initialization), with the centre of
+mass on the configuration's ``[orbit]`` at every time, as ``flexfmu simulate`` (the inputs
+``theta_dot`` and ``mu_over_R3`` drive the orbital frame and the gravity gradient only).
+The time-table loads ``[[loads]]`` (flexfmu.loads.table) are added to the torque and
+generalized-force inputs at every time, the steps cut at their break times.
+
 Failures are logged with what and the time, at the status the call returns
 through the status shim (``docs/fmu-status.md``): a bad parameter at
 ``fmi2ExitInitializationMode`` and a non-finite input at ``fmi2DoStep`` are
@@ -91,6 +101,19 @@ _DEPLOY = (("deploy_start", "start", "s", "start time of the length change"),
             "acceleration of a trapezoidal velocity profile; 0 = constant velocity"))
 _ENGINE: dict = {}        # the process's verdict on the compiled core: "engine", "note"
 _STATE_KEYS = ("_t", "_t0", "_x", "_y", "_u", "_p", "_initialized", "_init_error", "_n_steps", "_n_rhs", "_h", "_u_out", "_y_full")
+_ENV_CACHE: dict = {}     # id(model) -> (model, Environment or None): the loads resolved on a model
+
+
+def _environment_of(model):
+    """The environment and actuator loads of ``model`` (flexfmu.loads.registry.Environment), None without."""
+    hit = _ENV_CACHE.get(id(model))
+    if hit is None or hit[0] is not model:
+        from flexfmu.loads import registry
+
+        if len(_ENV_CACHE) >= _MODEL_CACHE_MAX:
+            _ENV_CACHE.pop(next(iter(_ENV_CACHE)))
+        hit = _ENV_CACHE[id(model)] = (model, registry.resolve(model))
+    return hit[1]
 
 
 def _model_inputs(model) -> tuple:
@@ -98,8 +121,7 @@ def _model_inputs(model) -> tuple:
     (``<coordinate>.Q``; N, or N.m for rotations) and a motor torque per torque-mode wheel."""
     out = []
     for c in model.layout.coordinates:
-        unit = "N.m" if c.kind in ("torsion", "hinge") else "N"
-        out.append((f"{c.name}.Q", unit, f"generalized force on coordinate {c.name} ({c.kind} of {c.member}): "
+        out.append((f"{c.name}.Q", c.force_unit, f"generalized force on coordinate {c.name} ({c.kind} of {c.member}): "
                                          "actuators, thermal or other loads on the structure"))
     for w, torque_mode in zip(model.layout.wheel_names, model.wheel_torque_mode):
         if torque_mode:
@@ -204,7 +226,13 @@ class SpacecraftSlave(Fmi2Slave):
         self._default_model = model
         self._specs = output_specs(model)
         orbit0 = sc.orbit.to_orbit().state_scalar(0.0)
-        self._inputs_meta = _INPUTS + _model_inputs(model)
+        env = _environment_of(model)
+        self._orbit = sc.orbit.to_orbit()          # where the loads see the centre of mass
+        self._orbit_warned = False                 # the theta_dot input left that orbit: said once
+        self._load_inputs = tuple(v.name for v in env.fmu_inputs()) if env is not None else ()
+        self._load_pars = {v.name: v.offset for v in env.fmu_parameters()} if env is not None else {}
+        self._inputs_meta = _INPUTS + _model_inputs(model) + tuple(
+            (v.name, v.unit, v.description) for v in (env.fmu_inputs() if env is not None else ()))
         # names of the Q and wheel-torque inputs in state order (resolved once: _inputs runs per doStep)
         self._q_names = tuple(f"{c.name}.Q" for c in model.layout.coordinates)
         self._wheel_names = tuple(f"{w}.torque" if tm else None
@@ -212,6 +240,8 @@ class SpacecraftSlave(Fmi2Slave):
         self._u = {name: 0.0 for name, _, _ in self._inputs_meta}
         self._u["theta_dot"] = float(orbit0[1])
         self._u["mu_over_R3"] = float(orbit0[4])
+        for v in (env.fmu_inputs() if env is not None else ()):
+            self._u[v.name] = v.start
         # parameters: name -> value; _par_meta: name -> (override key, unit, description, variability, type)
         self._p: dict = {}
         self._par_meta: dict = {}
@@ -252,6 +282,8 @@ class SpacecraftSlave(Fmi2Slave):
                       typ=bool)
         self._add_par("stiffening", bool(sc.options.stiffening), "options.stiffening", None,
                       "second-degree displacement field (foreshortening, geometric stiffening)", typ=bool)
+        for v in (env.fmu_parameters() if env is not None else ()):
+            self._add_par(v.name, v.start, None, v.unit, v.description, variability=Fmi2Variability.tunable)
         self._add_par("rtol", 1e-9, None, None, "relative tolerance of the DOP853 integration in each step",
                       variability=Fmi2Variability.tunable)
         self._add_par("tumble_limit", math.pi / 2, None, "rad",
@@ -322,7 +354,7 @@ class SpacecraftSlave(Fmi2Slave):
         over-approximation); inputs: detected by perturbing each input at the
         initial state (re-deriving it for ``theta_dot``) and at a generic
         perturbed state."""
-        deps_par = [n for n, m in self._par_meta.items() if m[0] is not None]
+        deps_par = [n for n, m in self._par_meta.items() if m[0] is not None or n in self._load_pars]
         lay = self._model.layout
         rng = np.random.default_rng(1)
         x0 = self._x
@@ -353,7 +385,23 @@ class SpacecraftSlave(Fmi2Slave):
             self.log(f"parameter {name} is fixed: the value set after initialization ({value!r}) is ignored",
                      Fmi2Status.warning)
             return
+        if self._initialized and name in self._load_pars:      # tunable: checked now, the old value kept if bad
+            old = self._p[name]
+            self._p[name] = float(value)
+            bad = self._load_par_problems()
+            if bad:
+                self._p[name] = old
+                self.log(f"{self.instance_name}: {'; '.join(bad)}; not applied", Fmi2Status.error)
+            return
         self._p[name] = bool(value) if self._par_meta[name][4] is bool else float(value)
+
+    def _load_par_problems(self) -> list:
+        """What is wrong with the load parameters' current values (Environment.parameter_problems)."""
+        env = _environment_of(self._model)
+        dv = np.array(env.packed(lambda k: 0)[1], float)
+        for name, off in self._load_pars.items():
+            dv[off] = self._p[name]
+        return env.parameter_problems(dv)
 
     # ------------------------------------------------------------------ helpers
     def _error(self, msg: str) -> bool:
@@ -367,16 +415,34 @@ class SpacecraftSlave(Fmi2Slave):
         self.log(f"{self.instance_name}: {msg}", Fmi2Status.discard)
         return False
 
-    def _inputs(self, u: dict):
-        """(Inputs of the equations, theta_dot, mu/R^3) from the FMU inputs ``u``."""
+    def _inputs(self, u: dict, t=None):
+        """(Inputs of the equations, theta_dot, mu/R^3) from the FMU inputs ``u`` (plus the
+        [[loads]] time tables at t, when given)."""
         torque = np.array([u["torque_dist_x"] + u["torque_ctrl_x"], u["torque_dist_y"] + u["torque_ctrl_y"],
                            u["torque_dist_z"] + u["torque_ctrl_z"]])
         Q = np.array([u[n] for n in self._q_names], dtype=float)
         wheel = np.array([u[n] if n else 0.0 for n in self._wheel_names], dtype=float)
-        return Inputs(torque, Q, wheel), u["theta_dot"], u["mu_over_R3"]
+        inp = Inputs(torque, Q, wheel)
+        if t is not None and self._model.spacecraft.loads:
+            inp = self._tables(inp).inputs_at(t)
+        return inp, u["theta_dot"], u["mu_over_R3"]
+
+    def _tables(self, base):
+        """The Schedule of the [[loads]] time tables over the FMU inputs ``base`` (flexfmu.loads.schedule)."""
+        from flexfmu.loads import schedule
+
+        return schedule(self._model, self._model.spacecraft.loads, base)
+
+    def _segments(self, t, t_end):
+        """[t, t_end] cut at the break times of the [[loads]] time tables strictly inside it."""
+        inner = sorted({float(b) for ld in self._model.spacecraft.loads for b in ld.breaks()
+                        if t + self._eps(t) < b < t_end - self._eps(t_end)})
+        edges = [t] + inner + [t_end]
+        return list(zip(edges[:-1], edges[1:]))
 
     def _core(self):
-        """The compiled core of the current model (None on the Python path), built once per model."""
+        """The compiled core of the current model (None on the Python path), built once per model,
+        with the model's environment and actuator loads attached."""
         if self.engine != "c":
             return None
         hit = self._cores.get(id(self._model))
@@ -385,14 +451,49 @@ class SpacecraftSlave(Fmi2Slave):
 
             if len(self._cores) >= _MODEL_CACHE_MAX:
                 self._cores.pop(next(iter(self._cores)))
-            hit = self._cores[id(self._model)] = (self._model, Core(self._model))
+            core, loads = Core(self._model), None
+            env = _environment_of(self._model)
+            if env is not None:
+                from flexfmu.loads.native import NativeLoads
+
+                loads = NativeLoads(env, self._orbit)
+                loads.attach(core)
+            hit = self._cores[id(self._model)] = (self._model, core, loads)
         return hit[1]
+
+    def _loads(self, u, t=None):
+        """The NativeLoads of the current model with the load inputs of ``u`` and the load parameters
+        written in (and the centre of mass on the orbit at t, when given); None without loads."""
+        if not self._load_inputs and not self._load_pars:
+            return None
+        self._core()
+        loads = self._cores[id(self._model)][2]
+        loads.set_inputs([u[n] for n in self._load_inputs])
+        for name, off in self._load_pars.items():
+            loads.dv[off] = self._p[name]
+        if t is not None:
+            theta, _, _, R, _ = self._orbit.state_scalar(t)
+            loads.set_orbit_state(theta, R)
+        return loads
+
+    def _check_loads_orbit(self, t, theta_dot):
+        """Warn once when the theta_dot input is not the rate at t of the orbit the loads see (the
+        configuration's [orbit]): their centre of mass then does not follow the master's orbit."""
+        if self._orbit_warned or not (self._load_inputs or self._load_pars):
+            return
+        rate = self._orbit.state_scalar(t)[1]
+        if not abs(theta_dot - rate) <= 1e-6 * abs(rate) + 1e-12:
+            self._orbit_warned = True
+            self.log(f"{self.instance_name}: the input theta_dot = {theta_dot:.9g} rad/s at t = {t:.9g} s is not the "
+                     f"rate {rate:.9g} rad/s of the orbit the environment and actuator loads see (the configuration's "
+                     "[orbit]): their centre of mass does not follow the master's orbit", Fmi2Status.warning)
 
     def _eval(self, x, u, t):
         """Every output at (t, x) with the inputs u."""
-        inp, thd, n2 = self._inputs(u)
+        inp, thd, n2 = self._inputs(u, t)
         core = self._core()
         if core is not None:
+            self._loads(u, t)
             return core.outputs(t, x, inp, thd, n2)
         return np.asarray(evaluate_outputs(self._model, t, x, inp, thd, n2), float)
 
@@ -422,6 +523,9 @@ class SpacecraftSlave(Fmi2Slave):
             raise ValueError(f"parameter rtol = {self._p['rtol']!r}: must be in (0, 1)")
         if not self._p["tumble_limit"] > 0.0:
             raise ValueError(f"parameter tumble_limit = {self._p['tumble_limit']!r}: must be > 0")
+        bad = self._load_par_problems() if self._load_pars else []
+        if bad:
+            raise ValueError("; ".join(bad))
 
     def _eps(self, t):
         return 1e-9 * max(1.0, abs(t))
@@ -497,6 +601,9 @@ class SpacecraftSlave(Fmi2Slave):
             if bad:
                 raise ValueError("non-finite input " + ", ".join(f"{n} = {self._u[n]!r}" for n in bad))
             self._set_model(self._overrides())
+            if (self._load_inputs or self._load_pars) and self.engine != "c":
+                raise ValueError(f"the environment and actuator loads ({', '.join(self._load_inputs)}) are "
+                                 f"evaluated by the compiled core only, which is not in use here ({self._engine_note})")
             self._x = self._start_state()
             self._t = self._t0
             self._lin = self._linear_model() if self._p["linear"] else None
@@ -555,7 +662,12 @@ class SpacecraftSlave(Fmi2Slave):
             if rtol < MIN_RTOL:                   # as scipy's solve_ivp on the Python path, not silently
                 self.log(f"{self.instance_name}: parameter rtol = {rtol!r} is below 100 eps: "
                          f"{MIN_RTOL:.3g} is used", Fmi2Status.warning)
-            self._prop = Propagator(self._model, max(rtol, MIN_RTOL), core=self._core())
+            loads = self._loads(self._u)
+            # with loads the orbit is set: the C loop moves their centre of mass on it (theta_dot, n2 stay held)
+            self._prop = Propagator(self._model, max(rtol, MIN_RTOL), core=self._core(),
+                                    orbit=self._orbit if loads is not None else None)
+            if loads is not None:
+                self._prop.set_loads(loads)
             self._prop_key = key
         return self._prop
 
@@ -564,11 +676,26 @@ class SpacecraftSlave(Fmi2Slave):
         mu/R^3 held; the breakpoints and velocity jumps inside [t, t + dt] and at its end
         are handled in the C loop (the state at t is after any jump at t)."""
         prop = self._propagator()
+        self._loads(self._u)                      # this step's load inputs and parameters
         inp, thd, n2 = self._inputs(self._u)
+        self._check_loads_orbit(t, thd)
         prop.step = self._h                       # the step size carried over (0: selected anew)
         t_end = t + dt
-        r = prop.advance(self._x, t, t_end, inp, theta_dot=thd, n2=n2)
-        self._n_rhs += r.stats.nfev
+        if self._model.spacecraft.loads:          # the time tables: one call per segment between their breaks
+            sched = self._tables(inp)
+            x = self._x
+            for a, b in self._segments(t, t_end):
+                if not sched.piecewise_constant:
+                    prop.set_input_rates(a, *sched.rates_on(a, b))
+                r = prop.advance(x, a, b, sched.inputs_on(a, b), theta_dot=thd, n2=n2)
+                self._n_rhs += r.stats.nfev
+                if r.status != "ok":
+                    break
+                x = r.x
+            prop.set_input_rates(0.0)
+        else:
+            r = prop.advance(self._x, t, t_end, inp, theta_dot=thd, n2=n2)
+            self._n_rhs += r.stats.nfev
         if r.status != "ok" or not np.all(np.isfinite(r.x)):
             why = r.message if r.status != "ok" else "non-finite state"
             head = "integration failed at t = "
@@ -587,19 +714,27 @@ class SpacecraftSlave(Fmi2Slave):
         rtol = self._p["rtol"]
         t_end = t + dt
         counter = [0]
+        sched = self._tables(inp) if model.spacecraft.loads else None
+        seg = [inp, None, 0.0]                   # the segment's inputs at its start, their rates, its start
 
         def rhs(tt, y):
             counter[0] += 1
-            return derivative(model, tt, y, inp, thd, n2)[0]
+            u = seg[0]
+            if seg[1] is not None:              # a linear time table: the inputs move along its slope
+                u = Inputs(u.torque + seg[1][0] * (tt - seg[2]), u.Q + seg[1][1] * (tt - seg[2]), u.wheel)
+            return derivative(model, tt, y, u, thd, n2)[0]
 
         inner = [(tb, j) for tb, j in self._bps if t + self._eps(t) < tb < t_end - self._eps(t_end)]
-        edges = [t] + [tb for tb, _ in inner] + [t_end]
+        table_breaks = [b for _, b in self._segments(t, t_end)[:-1]] if sched is not None else []
+        edges = sorted({t, t_end, *[tb for tb, _ in inner], *table_breaks})
         jumps = {tb for tb, j in inner if j}
         x = self._x
         atol = absolute_tolerances(model)
         for a, b in zip(edges[:-1], edges[1:]):
             if a in jumps:
                 x = self._jump(x, a)
+            if sched is not None:
+                seg[:] = [sched.inputs_on(a, b), None if sched.piecewise_constant else sched.rates_on(a, b), a]
             first = min(self._h, b - a) if self._h > 0 else None
             sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=rtol, atol=atol, first_step=first)
             if sol.t.size > 2:         # the last step is cut at b: keep the one before as well
@@ -639,6 +774,12 @@ class SpacecraftSlave(Fmi2Slave):
         if any(d.profile is not None for d in self._model.deploying):
             raise ValueError("parameter linear = true needs fixed lengths: disable the deployment "
                              "(<member>.deploy_enabled = false)")
+        if self._model.spacecraft.loads:
+            raise ValueError(f"parameter linear = true: the linear equations do not apply the [[loads]] time "
+                             f"tables ({len(self._model.spacecraft.loads)}): drive the torque and force inputs instead")
+        if self._load_inputs or self._load_pars:
+            raise ValueError("parameter linear = true: the linear equations do not include the environment and "
+                             f"actuator loads ({', '.join(sorted({n.split('.')[0] for n in self._load_inputs}))})")
         orbit = _OrbitAtStart(self._u["theta_dot"], self._u["mu_over_R3"])
         lin = linearize(self._model, orbit)
         form = EulerForm(self._model, self._u["theta_dot"], 0.0, self._u["mu_over_R3"])

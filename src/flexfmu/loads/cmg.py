@@ -39,6 +39,10 @@ KIND = "cmg"
 #: C parameter layout (c/loads/fl_cmg.c): J Omega, g[3], a0[3]
 PAR = ("momentum", "g_x", "g_y", "g_z", "a0_x", "a0_y", "a0_z")
 INPUTS = ("gimbal_angle", "gimbal_rate", "gimbal_epoch")
+INPUT_META = {"gimbal_angle": ("rad", "gimbal angle delta_e at gimbal_epoch: delta(t) = delta_e + rate (t - t_e)"),
+              "gimbal_rate": ("rad/s", "gimbal rate delta' (held)"),
+              "gimbal_epoch": ("s", "epoch t_e of gimbal_angle")}
+FMU_PARAMETERS = (("momentum", ("par", 0), "N.m.s", "rotor angular momentum J Omega", ""),)
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,9 @@ KIND = "drag"
 #: C parameter layout (c/loads/fl_drag.c): C_D, h0, H, R0
 PAR = ("drag_coefficient", "reference_altitude", "scale_height", "body_radius")
 INPUTS = ("density",)
+INPUT_META = {"density": ("kg/m3", "atmosphere density rho0 at the reference altitude (exponential atmosphere, "
+                                   "eq. D1)")}
+FMU_PARAMETERS = (("drag_coefficient", ("par", 0), "1", "drag coefficient C_D of the surface", "nonneg"),)
 
 
 @dataclass(frozen=True)

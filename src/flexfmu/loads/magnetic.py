@@ -30,6 +30,9 @@ KIND = "magnetic"
 #: C parameter layout (c/loads/fl_magnetic.c): B0, R0, axis[3]
 PAR = ("field", "radius", "axis_x", "axis_y", "axis_z")
 INPUTS = ("dipole_x", "dipole_y", "dipole_z")
+INPUT_META = {f"dipole_{a}": ("A.m2", f"residual (or magnetorquer) dipole m, body {a}") for a in "xyz"}
+FMU_PARAMETERS = (("field", ("par", 0), "T", "equatorial surface strength B0 of the central body's dipole field",
+                   "nonneg"),)
 EARTH_DIPOLE_FIELD = 3.12e-5        # T, equatorial surface strength of the Earth's dipole
 
 

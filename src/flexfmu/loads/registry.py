@@ -101,11 +101,33 @@ def default_name(sc, table: str, i: int) -> str:
     return f"{kind}{k}"
 
 
+def describe_loads(sc) -> str:
+    """'environment[0] srp 'solar', actuators[0] thruster 'thruster1'': every load of ``sc`` by table
+    key, kind and name (for messages that refuse them)."""
+    return ", ".join(f"{table}[{i}] {_kind_of(s)} {default_name(sc, table, i)!r}"
+                     for table in TABLES for i, s in enumerate(getattr(sc, table, ())))
+
+
 def _kind_of(spec) -> str:
     for kind, (_, cls) in kinds().items():
         if isinstance(spec, cls):
             return kind
     raise TypeError(f"not a load description: {type(spec).__name__}")
+
+
+@dataclass(frozen=True)
+class FmuVariable:
+    """A load's input or parameter as an FMU variable: ``name`` '<load>.<input>', ``unit`` (None:
+    dimensionless), ``description``, ``start`` its built value, ``offset`` (an input: its index in
+    the input vector; a parameter: its index in the packed doubles), ``check`` of a parameter
+    ('' finite, 'nonneg' >= 0, 'unit' in [0, 1])."""
+
+    name: str
+    unit: Optional[str]
+    description: str
+    start: float
+    offset: int
+    check: str
 
 
 @dataclass(frozen=True)
@@ -152,6 +174,60 @@ class Environment:
         for i, ld in enumerate(self.loads):
             kinds()[ld.kind][0].apply(ld, ctx, self.inputs_of(u, i), acc)
         return acc.generalized(ctx)
+
+    def _offsets(self) -> list:
+        """Per load (off_facets, off_par) in the packed doubles (:meth:`packed`)."""
+        out, k = [], 0
+        for ld in self.loads:
+            n_f = ld.facets.packed().size if ld.facets is not None else 0
+            out.append((k, k + n_f))
+            k += n_f + len(ld.par)
+        return out
+
+    def fmu_inputs(self) -> list:
+        """The loads' inputs as FMU input variables (:class:`FmuVariable`, ``offset`` the index in
+        the input vector), names '<load name>.<input>', in :attr:`input_names` order."""
+        out = []
+        for i, ld in enumerate(self.loads):
+            meta = kinds()[ld.kind][0].INPUT_META
+            for j, v in enumerate(ld.inputs):
+                unit, text = meta[v]
+                out.append(FmuVariable(f"{ld.name}.{v}", None if unit == "1" else unit,
+                                       f"{ld.kind} load {ld.name}: {text}", float(self.defaults[self.offsets[i] + j]),
+                                       self.offsets[i] + j, ""))
+        return out
+
+    def fmu_parameters(self) -> list:
+        """The loads' main parameters as FMU parameters (:class:`FmuVariable`, ``offset`` the index in
+        the packed doubles of :meth:`packed`), names '<load name>.<parameter>' (each kind's
+        ``FMU_PARAMETERS``)."""
+        out = []
+        for ld, (off_f, off_p) in zip(self.loads, self._offsets()):
+            for name, (where, k), unit, text, check in kinds()[ld.kind][0].FMU_PARAMETERS:
+                off = off_p + k if where == "par" else off_f + k
+                value = ld.par[k] if where == "par" else ld.facets.packed()[k]
+                out.append(FmuVariable(f"{ld.name}.{name}", None if unit == "1" else unit,
+                                       f"{ld.kind} load {ld.name}: {text}", float(value), off, check))
+        return out
+
+    def parameter_problems(self, dv: np.ndarray) -> list:
+        """What is wrong with the FMU parameters written into the packed doubles ``dv``: each
+        value's check (finite; ``nonneg`` >= 0; ``unit`` in [0, 1]) and an srp load's
+        specular + diffuse <= 1 (the same checks as the native FMU's, ffm_instance.c)."""
+        out = []
+        for p in self.fmu_parameters():
+            v = float(dv[p.offset])
+            if not np.isfinite(v):
+                out.append(f"parameter {p.name} = {v!r}: must be finite")
+            elif p.check in ("nonneg", "unit") and v < 0.0:
+                out.append(f"parameter {p.name} = {v!r}: must be >= 0")
+            elif p.check == "unit" and v > 1.0:
+                out.append(f"parameter {p.name} = {v!r}: must be <= 1")
+        for ld, (_, off_p) in zip(self.loads, self._offsets()):
+            if ld.kind == "srp" and float(dv[off_p + 1]) + float(dv[off_p + 2]) > 1.0:
+                out.append(f"parameters {ld.name}.specular + {ld.name}.diffuse = "
+                           f"{float(dv[off_p + 1]) + float(dv[off_p + 2])!r}: must be <= 1 (the rest is absorbed)")
+        return out
 
     def packed(self, kind_index) -> tuple[np.ndarray, np.ndarray]:
         """(iv int32, dv float64): the data of c/loads/fl_loads.h.  ``kind_index(name)`` gives
@@ -203,16 +279,21 @@ def resolve(model, environment=None, actuators=None) -> Optional[Environment]:
 
 
 def refuse_in_fmu(sc, file: str = "") -> None:
-    """ConfigError naming ``file`` and the table when ``sc`` has environment, actuator or time-table loads:
-    the FMUs do not evaluate them yet (their orbit is an input without the CM position), and a
-    load that is accepted must not be silently dropped."""
-    problems = [Problem(f"{table}[0]", f"[[{table}]] loads ({', '.join(sorted({_kind_of(s) for s in specs}))}) are "
-                        "evaluated by flexfmu simulate only, not in FMUs yet: remove them to build an FMU",
-                        file or None)
-                for table, specs in (("environment", sc.environment), ("actuators", sc.actuators)) if specs]
-    if getattr(sc, "loads", ()):            # the time tables: an FMU takes its torques and forces as inputs
-        problems.append(Problem("loads[0]", f"[[loads]] time tables ({len(sc.loads)}) are applied by flexfmu "
-                                "simulate only, not in FMUs yet: drive the FMU's torque and force inputs from "
-                                "the scenario instead, or remove them to build an FMU", file or None))
+    """ConfigError naming ``file`` and the key of what an FMU cannot honour: a thruster's or CMG's
+    schedule ``on`` (an FMU takes the throttle and the gimbal motion as inputs, and a schedule
+    accepted there must not be silently dropped).  The environment and actuator loads themselves
+    are in both FMU kinds (their inputs and main parameters are FMU variables:
+    :meth:`Environment.fmu_inputs`), and so are the time-table ``[[loads]]`` (added to the torque
+    and force inputs)."""
+    problems = []
+    for table in TABLES:
+        for i, spec in enumerate(getattr(sc, table, ())):
+            if getattr(spec, "on", ()):
+                name = default_name(sc, table, i)
+                inputs = "throttle" if _kind_of(spec) == "thruster" else "gimbal_angle, gimbal_rate, gimbal_epoch"
+                problems.append(Problem(f"{table}[{i}].on", f"the schedule of {_kind_of(spec)} {name!r} is applied "
+                                        "by flexfmu simulate only: in an FMU drive its inputs "
+                                        f"{name}.{{{inputs}}} from the master instead, or remove 'on' to build "
+                                        "an FMU", file or None))
     if problems:
         raise ConfigError(problems)

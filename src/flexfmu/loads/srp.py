@@ -31,6 +31,15 @@ KIND = "srp"
 #: C parameter layout (c/loads/fl_srp.c): pressure, rho_s, rho_d, eclipse flag, shadow radius
 PAR = ("pressure", "specular", "diffuse", "eclipse", "shadow_radius")
 INPUTS = ("sun_x", "sun_y", "sun_z")
+#: FMU variables (flexfmu.loads.registry.Environment.fmu_inputs / fmu_parameters): each input's
+#: (unit, description), and the parameters (name, slot, unit, description, check)
+INPUT_META = {f"sun_{a}": ("1", f"direction to the Sun in the inertial frame N, {a} (any length; the zero vector: "
+                               "no pressure)") for a in "xyz"}
+FMU_PARAMETERS = (
+    ("specular", ("par", 1), "1", "specular reflectivity rho_s (specular + diffuse <= 1)", "unit"),
+    ("diffuse", ("par", 2), "1", "diffuse reflectivity rho_d (specular + diffuse <= 1)", "unit"),
+    ("pressure", ("par", 0), "N/m2", "solar radiation pressure P at the spacecraft (4.56e-6 at 1 AU)", "nonneg"),
+)
 SOLAR_PRESSURE_1AU = 4.56e-6        # N/m^2 (solar flux 1367 W/m^2 / c)
 
 

@@ -50,6 +50,9 @@ KIND = "thermal"
 #: then per coordinate (index, d[3], g)
 PAR = ("curvature", "eclipse", "shadow_radius", "e1_x", "e1_y", "e1_z", "count")
 INPUTS = ("sun_x", "sun_y", "sun_z")
+INPUT_META = {f"sun_{a}": ("1", f"direction to the Sun in the inertial frame N, {a} (any length; the zero vector: "
+                               "no heating)") for a in "xyz"}
+FMU_PARAMETERS = (("curvature", ("par", 0), "1/m", "thermal curvature kappa0 at normal incidence (eq. H2)", ""),)
 STEFAN_BOLTZMANN = 5.670374419e-8       # W m^-2 K^-4
 SOLAR_FLUX_1AU = 1361.0                 # W/m^2
 _PHYSICAL = ("absorptivity", "radius", "thickness", "conductivity", "emissivity", "temperature", "expansion")

@@ -24,6 +24,9 @@ from .envbase import Accumulator, Context, Facets, PointRequest, Probes, Resolve
 KIND = "thruster"
 PAR = ()
 INPUTS = ("throttle",)
+INPUT_META = {"throttle": ("1", "throttle u: the force is thrust x u along the thruster's direction (eq. T1)")}
+# the thrust rides in the area slot of the thruster's one facet (see resolve)
+FMU_PARAMETERS = (("thrust", ("facet", 6), "N", "thrust T at full throttle", "nonneg"),)
 
 
 @dataclass(frozen=True)

@@ -114,6 +114,8 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.fc_outputs_call.restype = ctypes.c_int
     lib.fc_rhs_repeat.argtypes = [P, I64]
     lib.fc_rhs_repeat.restype = ctypes.c_int
+    lib.fc_outputs_repeat.argtypes = [P, P, I64]
+    lib.fc_outputs_repeat.restype = ctypes.c_int
     lib.fc_momentum.argtypes = [P, ctypes.c_double, P, P, P, P, P]
     lib.fc_momentum.restype = ctypes.c_int
     lib.fc_velocity_jump.argtypes = [P, ctypes.c_double, P, P, P, P, P]

@@ -34,7 +34,7 @@ import numpy as np
 from ..dynamics.structure import SystemModel
 
 MAGIC = 0x43584C46
-VERSION = 2
+VERSION = 3
 
 HEADER_FIELDS = (
     "magic", "version", "header_ints", "n_ints", "n_doubles", "n", "n_wheels", "n_points", "n_groups", "n_dep",
@@ -47,7 +47,8 @@ GROUP_FIELDS = ("kind", "k", "N", "member", "off_loc_i", "off_m", "off_r0", "off
                 "off_psi_i", "off_pairs_i")
 DEP_FIELDS = ("k", "off_loc_i", "has_profile", "has_accel", "off_par", "off_Khat", "off_Dhat")
 DEP_PAR = (("mu", 1), ("L", 1), ("fixed", 1), ("from", 1), ("to", 1), ("start", 1), ("duration", 1), ("accel", 1),
-           ("root", 3), ("e1", 3), ("stow_c", 3), ("stow_P", 9))
+           ("root", 3), ("e1", 3), ("stow_c", 3), ("stow_P", 9), ("chan_len", 1), ("chan_u", 3), ("chan_c", 3),
+           ("chan_P", 9))
 DEP_NPAR = sum(s for _, s in DEP_PAR)
 
 GROUP_POINTS, GROUP_LINEAR, GROUP_DEPLOY, GROUP_GRAM, GROUP_DGRAM = 0, 1, 2, 3, 4
@@ -274,10 +275,10 @@ def _static_groups(model: SystemModel):
 
 def _pack_outputs(model: SystemModel, head: dict, ar: _Arrays) -> None:
     """The tables of fc_outputs: tip selection vectors, member lengths, probe points."""
-    from ..dynamics.outputs import output_names
+    from ..dynamics.outputs import core_output_specs
 
     n = model.layout.n
-    head["n_outputs"] = len(output_names(model))
+    head["n_outputs"] = len(core_output_specs(model))
     tips = list(model.tips.values())
     head["n_tips"] = len(tips)
     head["off_tips"] = ar.d(np.array(tips, float).reshape(len(tips), n))
@@ -334,13 +335,18 @@ def _deploying_loc(ds, idx, dm) -> np.ndarray:
 
 
 def _dep_parameters(dm) -> np.ndarray:
-    """The FC_DEP_NPAR parameters of a deploying member (flexcore.h FC_DEP_*)."""
+    """The FC_DEP_NPAR parameters of a deploying member (flexcore.h FC_DEP_*): the stowed
+    stack's moments per kg at the stowage point, and the channel's (the same Gauss points
+    as eom.kinematics; zeros when the stack sits at the root)."""
     pr = dm.profile
-    rs = dm.root + dm.offsets
+    rs = dm.stowage + dm.offsets
     prof = ([pr.from_length, pr.to_length, pr.start, pr.duration,
              pr.acceleration if pr.acceleration is not None else 0.0] if pr is not None else [0.0] * 5)
+    cpos, cw = dm.channel_points()
     return np.concatenate([[dm.mu, dm.length, dm.fixed_length], prof, dm.root, dm.e1, dm.weights @ rs,
-                           np.einsum("o,oa,ob->ab", dm.weights, rs, rs).ravel()])
+                           np.einsum("o,oa,ob->ab", dm.weights, rs, rs).ravel(), [dm.channel_length], dm.channel_u,
+                           cw @ cpos if cw.size else np.zeros(3),
+                           np.einsum("o,oa,ob->ab", cw, cpos, cpos).ravel()])
 
 
 def _deploying_rows(model: SystemModel, ar: _Arrays, gram: bool):

@@ -329,6 +329,7 @@ typedef struct {
     double *pl, *pdl, *Psi, *Spl, *Xl, *Mppl, *Rpl, *Yp, *Yd, *Gp;
     double *Pv, *Pvl;                               /* sum m Psi^T v (n), per group (k): momenta only */
     double *al, *ga, *de, *Yr, *Yv, *Yb, *coef;     /* GRAM groups */
+    double *cg, *Yf;                                /* GRAM groups, group_gram_fixed */
     double *xo;                                     /* x_dot inside fc_outputs */
     double *zin;                                    /* zero inputs (fc_momentum) */
     double *jpi, *jM;                               /* fc_velocity_jump: pi before, after; M before */
@@ -375,6 +376,8 @@ static int64_t carve(const fc_model *m, double *buf, fc_scratch *s) {
         TAKE(Yv, 4 * nfe);
         TAKE(Yb, 4 * nfe);
         TAKE(coef, nb);
+        TAKE(cg, 6 * nfe);
+        TAKE(Yf, 8 * nfe);
     }
     TAKE(xo, 7 + 2 * n + m->n_wheels);
     TAKE(zin, 3 + n + m->n_wheels);
@@ -742,28 +745,6 @@ static void group_linear(const fc_model *m, const fc_group *g, const double *w, 
     }
 }
 
-/* Feature coefficients of a GRAM group (fixed geometry): rho_a = F.al, v_a = F.ga, b_a = F.de
- * over the features of component a (kinds 0 r0_a, 1 A_ac, 2 H_acd). */
-static void gram_coef_static(const int32_t *feat, int nf, const double *pl, const double *pdl, double *al,
-                             double *ga, double *de) {
-    for (int f = 0; f < nf; f++) {
-        const int kind = feat[4 * f + 1], c = feat[4 * f + 2], d = feat[4 * f + 3];
-        if (kind == 0) {
-            al[f] = 1.0; ga[f] = 0.0; de[f] = 0.0;
-        } else if (kind == 1) {
-            al[f] = pl[c]; ga[f] = pdl[c]; de[f] = 0.0;
-        } else if (c < d) {
-            al[f] = 0.5 * pl[c] * pl[d];
-            ga[f] = 0.5 * (pl[c] * pdl[d] + pl[d] * pdl[c]);
-            de[f] = pdl[c] * pdl[d];
-        } else {
-            al[f] = 0.5 * pl[c] * pl[c];
-            ga[f] = pl[c] * pdl[c];
-            de[f] = pdl[c] * pdl[c];
-        }
-    }
-}
-
 /* Feature coefficients of a DGRAM group (a deploying member, length l, rates ld, ldd):
  * the per-point kinematics of group_deploy written as dot products.  With X1 = ld / l,
  * D1 = (ldd - 2 ld^2 / l) / l (so xi_dot = X1 (1 - xi), D xi_dot = D1 (1 - xi)) and, per pair
@@ -979,6 +960,250 @@ static void group_gram(const fc_model *m, const fc_group *g, const double *e1, d
     }
     if (mu != 1.0)
         for (int q = 0; q < k * k; q++) Mppl[q] *= mu;
+}
+
+/* Two-lane double arithmetic for the fixed-geometry Gram kernel: SSE2 where the compiler has it
+ * (every x86-64), else (or with -DFC_NO_SIMD) plain C with the same lane-wise products and sums, so
+ * the results are the same bits either way (separate multiply and add, never fused:
+ * -ffp-contract=off). */
+#if defined(__SSE2__) && !defined(FC_NO_SIMD)
+#include <emmintrin.h>
+typedef __m128d fc_v2;
+FC_INLINE fc_v2 v2_zero(void) { return _mm_setzero_pd(); }
+FC_INLINE fc_v2 v2_set1(double x) { return _mm_set1_pd(x); }
+FC_INLINE fc_v2 v2_set2(double lo, double hi) { return _mm_set_pd(hi, lo); }
+FC_INLINE fc_v2 v2_load(const double *p) { return _mm_loadu_pd(p); }
+FC_INLINE fc_v2 v2_madd(fc_v2 acc, fc_v2 a, fc_v2 b) { return _mm_add_pd(acc, _mm_mul_pd(a, b)); }
+FC_INLINE double v2_lo(fc_v2 v) { return _mm_cvtsd_f64(v); }
+FC_INLINE double v2_hi(fc_v2 v) { return _mm_cvtsd_f64(_mm_unpackhi_pd(v, v)); }
+#else
+typedef struct { double lo, hi; } fc_v2;
+FC_INLINE fc_v2 v2_zero(void) { fc_v2 r = {0.0, 0.0}; return r; }
+FC_INLINE fc_v2 v2_set1(double x) { fc_v2 r = {x, x}; return r; }
+FC_INLINE fc_v2 v2_set2(double lo, double hi) { fc_v2 r = {lo, hi}; return r; }
+FC_INLINE fc_v2 v2_load(const double *p) { fc_v2 r = {p[0], p[1]}; return r; }
+FC_INLINE fc_v2 v2_madd(fc_v2 acc, fc_v2 a, fc_v2 b) {
+    fc_v2 r = {acc.lo + a.lo * b.lo, acc.hi + a.hi * b.hi};
+    return r;
+}
+FC_INLINE double v2_lo(fc_v2 v) { return v.lo; }
+FC_INLINE double v2_hi(fc_v2 v) { return v.hi; }
+#endif
+
+/* One Psi entry (component a, coordinate c, terms first .. first + cnt - 1) of group_gram_fixed:
+ * T_b = sum m rho_b Psi_ac, V_b = sum m v_b Psi_ac, bp = sum m b_a Psi_ac, sp = sum m Psi_ac from
+ * the feature records Y, then their terms of Spl, Xl, Rpl, Pvl (as group_gram).  Called with a
+ * constant a, so that (a, a1, a2) index registers, not memory. */
+FC_INLINE void gram_psi_entry(const int a, int c, int first, int cnt, const int32_t *FC_RESTRICT term,
+                              const double *FC_RESTRICT scale, const double *FC_RESTRICT pl,
+                              const double *FC_RESTRICT Y, double *FC_RESTRICT coef, const double *w,
+                              const double *WG, int k, double *FC_RESTRICT Spl, double *FC_RESTRICT Xl,
+                              double *FC_RESTRICT Rpl, double *FC_RESTRICT Pvl) {
+    const int a1 = a == 2 ? 0 : a + 1, a2 = a == 0 ? 2 : a - 1;      /* (a, a1, a2) cyclic */
+    fc_v2 t01 = v2_zero(), t2v0 = v2_zero(), v12 = v2_zero(), bs = v2_zero();
+    for (int t = first; t < first + cnt; t++) {
+        const int f = term[3 * t], d = term[3 * t + 1];
+        const double cf = d < 0 ? scale[t] : scale[t] * pl[d];
+        const double *FC_RESTRICT yf = Y + 8 * (int64_t)f;
+        const fc_v2 cv = v2_set1(cf);
+        coef[t] = cf;
+        t01 = v2_madd(t01, cv, v2_load(yf));
+        t2v0 = v2_madd(t2v0, cv, v2_load(yf + 2));
+        v12 = v2_madd(v12, cv, v2_load(yf + 4));
+        bs = v2_madd(bs, cv, v2_load(yf + 6));
+    }
+    const double T[3] = {v2_lo(t01), v2_hi(t01), v2_lo(t2v0)};
+    const double V[3] = {v2_hi(t2v0), v2_lo(v12), v2_hi(v12)};
+    Spl[a * k + c] += v2_hi(bs);
+    /* X_c += sum m rho x (Psi_e e_a): component a1 gains T_a2, a2 loses T_a1 */
+    Xl[a1 * k + c] += T[a2];
+    Xl[a2 * k + c] -= T[a1];
+    /* Rp_c += sum m Psi_e (b + 2 w x v + WG rho)_a, (w x V)_a = w_a1 V_a2 - w_a2 V_a1 */
+    const double wVa = w[a1] * V[a2] - w[a2] * V[a1];
+    Rpl[c] += v2_lo(bs) + 2.0 * wVa + WG[3 * a] * T[0] + WG[3 * a + 1] * T[1] + WG[3 * a + 2] * T[2];
+    Pvl[c] += V[a];
+}
+
+/* Pass 2 of group_gram_fixed for block b (a constant): the block's terms of P_ab, U_ab, B_ab
+ * (a != b; the diagonal of B is not used), S_b, Sv_b, Sb_b and vv, from the records Y (whose f1
+ * slot it fills). */
+FC_INLINE void gram_block_sums(const int b, int j0, int j1, double *FC_RESTRICT Y, const double *FC_RESTRICT cg,
+                               const double *FC_RESTRICT f1, double *P, double *U, double *B, double *S, double *Sv,
+                               double *Sb, double *vv) {
+    fc_v2 pu0 = v2_zero(), pu1 = v2_zero(), pu2 = v2_zero(), ss = v2_zero();
+    double bb0 = 0.0, bb1 = 0.0, bb2 = 0.0, sb = 0.0, v = *vv;
+    for (int j = j0; j < j1; j++) {
+        double *FC_RESTRICT yj = Y + 8 * (int64_t)j;
+        const double r0 = yj[0], r1 = yj[1], r2 = yj[2], dj = cg[6 * j + 4], gj = cg[6 * j + 2], fj = f1[j];
+        yj[7] = fj;
+        const fc_v2 cj = v2_set2(cg[6 * j], gj);
+        pu0 = v2_madd(pu0, v2_set1(r0), cj);
+        pu1 = v2_madd(pu1, v2_set1(r1), cj);
+        pu2 = v2_madd(pu2, v2_set1(r2), cj);
+        if (b != 0) bb0 += r0 * dj;
+        if (b != 1) bb1 += r1 * dj;
+        if (b != 2) bb2 += r2 * dj;
+        v += yj[3 + b] * gj;
+        ss = v2_madd(ss, cj, v2_set1(fj));
+        sb += dj * fj;
+    }
+    *vv = v;
+    P[b] = v2_lo(pu0); P[3 + b] = v2_lo(pu1); P[6 + b] = v2_lo(pu2);
+    U[b] = v2_hi(pu0); U[3 + b] = v2_hi(pu1); U[6 + b] = v2_hi(pu2);
+    B[b] = bb0; B[3 + b] = bb1; B[6 + b] = bb2;
+    S[b] = v2_lo(ss); Sv[b] = v2_hi(ss); Sb[b] = sb;
+}
+
+/* The sums of group_gram for a GRAM group (fixed geometry: no shared block, unit mass scale),
+ * arranged in few passes with two-lane arithmetic.  With the coefficients broadcast,
+ * cg[6 f ..] = (al, al, ga, ga, de, de)[f]:
+ *   pass 1, per block a and four (two, one) columns j at a time:
+ *     Yr_a[j] = sum_{f in blk a} al[f] Gram[f][j],  Yv_a[j] likewise with ga (every j),
+ *     Yb_a[j] likewise with de (j in blk a: b_a pairs with the Psi entries of component a),
+ *     the same sums in the same order as group_gram;
+ *   pass 2, per feature j of block b: the j terms of P_ab, U_ab (Yr_a[j] (al, ga)[j]),
+ *     B_ab = Yr_a[j] de[j], vv (Yv_b[j] ga[j]) and S_b, Sv_b, Sb_b (f1[j] (al, ga, de)[j]).
+ * The Psi terms then read one contiguous record per feature,
+ * Yf[8 j ..] = (Yr_0, Yr_1, Yr_2, Yv_0, Yv_1, Yv_2, Yb_b, f1)[j]. */
+static void group_gram_fixed(const fc_model *m, const fc_group *g, const double *w, const double *WG, fc_sums *sm,
+                             const fc_scratch *s) {
+    const int nf = g->nf, np = g->n_psi, k = g->k;
+    const int32_t *blk = m->iv + g->off_feat_i;
+    const int32_t *ent = m->iv + g->off_psi_i, *term = ent + 4 * np, *pairs = m->iv + g->off_pairs_i;
+    const double *FC_RESTRICT f1 = m->dv + g->off_mom, *FC_RESTRICT Gram = f1 + nf,
+                              *FC_RESTRICT scale = Gram + (int64_t)nf * nf;
+    const int32_t *feat = blk + 5;
+    const double *FC_RESTRICT pl = s->pl, *FC_RESTRICT pdl = s->pdl;
+    double *FC_RESTRICT cg = s->cg, *FC_RESTRICT Y = s->Yf, *FC_RESTRICT coef = s->coef;
+    /* the feature coefficients rho_a = F.al, v_a = F.ga, b_a = F.de (kinds 0 r0_a, 1 A_ac, 2 H_acd),
+       each stored twice; hs[a]: block a's first H feature (de is zero on the features before it) */
+    int hs[3];
+    for (int a = 0; a < 3; a++) {
+        hs[a] = blk[a + 1];
+        for (int f = blk[a]; f < blk[a + 1]; f++) {
+            const int kind = feat[4 * f + 1], c = feat[4 * f + 2], d = feat[4 * f + 3];
+            double x, y, z;
+            if (kind == 0) {
+                x = 1.0; y = 0.0; z = 0.0;
+            } else if (kind == 1) {
+                x = pl[c]; y = pdl[c]; z = 0.0;
+            } else {
+                if (hs[a] > f) hs[a] = f;
+                if (c < d) {
+                    x = 0.5 * pl[c] * pl[d];
+                    y = 0.5 * (pl[c] * pdl[d] + pl[d] * pdl[c]);
+                    z = pdl[c] * pdl[d];
+                } else {
+                    x = 0.5 * pl[c] * pl[c];
+                    y = pl[c] * pdl[c];
+                    z = pdl[c] * pdl[c];
+                }
+            }
+            double *FC_RESTRICT cf = cg + 6 * f;
+            cf[0] = cf[1] = x;
+            cf[2] = cf[3] = y;
+            cf[4] = cf[5] = z;
+        }
+    }
+    for (int a = 0; a < 3; a++) {
+        const int f0 = blk[a], f9 = blk[a + 1], h0 = hs[a];
+        /* a leading r0 feature (al = 1, ga = 0) starts the sums with its Gram row, as 0 + 1 g = g */
+        const int lead = f0 < f9 && feat[4 * f0 + 1] == 0, fs = f0 + lead;
+        const double *FC_RESTRICT g0 = Gram + (int64_t)f0 * nf;
+        int j = 0;
+        for (; j + 3 < nf; j += 4) {
+            fc_v2 r01 = lead ? v2_load(g0 + j) : v2_zero(), r23 = lead ? v2_load(g0 + j + 2) : v2_zero();
+            fc_v2 v01 = v2_zero(), v23 = v2_zero();
+            for (int f = fs; f < f9; f++) {
+                const double *FC_RESTRICT gr = Gram + (int64_t)f * nf + j;
+                const fc_v2 x = v2_load(cg + 6 * f), y = v2_load(cg + 6 * f + 2);
+                const fc_v2 g01 = v2_load(gr), g23 = v2_load(gr + 2);
+                r01 = v2_madd(r01, g01, x);
+                r23 = v2_madd(r23, g23, x);
+                v01 = v2_madd(v01, g01, y);
+                v23 = v2_madd(v23, g23, y);
+            }
+            double *FC_RESTRICT yj = Y + 8 * (int64_t)j + a;
+            yj[0] = v2_lo(r01); yj[8] = v2_hi(r01); yj[16] = v2_lo(r23); yj[24] = v2_hi(r23);
+            yj[3] = v2_lo(v01); yj[11] = v2_hi(v01); yj[19] = v2_lo(v23); yj[27] = v2_hi(v23);
+        }
+        for (; j + 1 < nf; j += 2) {
+            fc_v2 r01 = lead ? v2_load(g0 + j) : v2_zero(), v01 = v2_zero();
+            for (int f = fs; f < f9; f++) {
+                const fc_v2 g01 = v2_load(Gram + (int64_t)f * nf + j);
+                r01 = v2_madd(r01, g01, v2_load(cg + 6 * f));
+                v01 = v2_madd(v01, g01, v2_load(cg + 6 * f + 2));
+            }
+            double *FC_RESTRICT yj = Y + 8 * (int64_t)j + a;
+            yj[0] = v2_lo(r01); yj[8] = v2_hi(r01);
+            yj[3] = v2_lo(v01); yj[11] = v2_hi(v01);
+        }
+        if (j < nf) {
+            double r = lead ? g0[j] : 0.0, v = 0.0;
+            for (int f = fs; f < f9; f++) {
+                const double gv = Gram[(int64_t)f * nf + j];
+                r += cg[6 * f] * gv;
+                v += cg[6 * f + 2] * gv;
+            }
+            Y[8 * (int64_t)j + a] = r;
+            Y[8 * (int64_t)j + 3 + a] = v;
+        }
+        for (j = f0; j + 1 < f9; j += 2) {
+            fc_v2 b01 = v2_zero();
+            for (int f = h0; f < f9; f++) b01 = v2_madd(b01, v2_load(Gram + (int64_t)f * nf + j), v2_load(cg + 6 * f + 4));
+            Y[8 * (int64_t)j + 6] = v2_lo(b01);
+            Y[8 * (int64_t)j + 14] = v2_hi(b01);
+        }
+        if (j < f9) {
+            double bv = 0.0;
+            for (int f = h0; f < f9; f++) bv += cg[6 * f + 4] * Gram[(int64_t)f * nf + j];
+            Y[8 * (int64_t)j + 6] = bv;
+        }
+    }
+    double P[9], U[9], B[9], S[3], Sv[3], Sb[3], vv = 0.0;
+    gram_block_sums(0, blk[0], blk[1], Y, cg, f1, P, U, B, S, Sv, Sb, &vv);
+    gram_block_sums(1, blk[1], blk[2], Y, cg, f1, P, U, B, S, Sv, Sb, &vv);
+    gram_block_sums(2, blk[2], blk[3], Y, cg, f1, P, U, B, S, Sv, Sb, &vv);
+    /* Se = sum m (b + 2 w x v + w x (w x rho)); A1 = sum m rho x e */
+    double wS[3], wwS[3], wSv[3], Pw[3], Pww[3];
+    cross(w, S, wS);
+    cross(w, wS, wwS);
+    cross(w, Sv, wSv);
+    for (int a = 0; a < 3; a++) Pw[a] = P[3 * a] * w[0] + P[3 * a + 1] * w[1] + P[3 * a + 2] * w[2];
+    cross(Pw, w, Pww);
+    const double trU = U[0] + U[4] + U[8];
+    const double rxb[3] = {B[5] - B[7], B[6] - B[2], B[1] - B[3]};
+    sm->vv += vv;
+    sm->Uv[0] += U[5] - U[7];
+    sm->Uv[1] += U[6] - U[2];
+    sm->Uv[2] += U[1] - U[3];
+    for (int a = 0; a < 3; a++) {
+        sm->Sv[a] += Sv[a];
+        const double Utw = U[a] * w[0] + U[3 + a] * w[1] + U[6 + a] * w[2];
+        sm->S[a] += S[a];
+        sm->Se[a] += Sb[a] + 2.0 * wSv[a] + wwS[a];
+        sm->A1[a] += rxb[a] + 2.0 * (w[a] * trU - Utw) + Pww[a];
+        for (int b = a; b < 3; b++) sm->P[3 * a + b] += P[3 * a + b];
+    }
+    /* the Psi entries (terms of a GRAM group have inv_l = 0: fc_model_init checks it), each with its
+       component a as a constant (the packer lists them by component: the switch is predictable) */
+    double *FC_RESTRICT Spl = s->Spl, *FC_RESTRICT Xl = s->Xl, *FC_RESTRICT Rpl = s->Rpl, *FC_RESTRICT Pvl = s->Pvl;
+    for (int e = 0; e < np; e++) {
+        const int32_t *en = ent + 4 * e;
+#define FC_PSI(A) gram_psi_entry(A, en[1], en[2], en[3], term, scale, pl, Y, coef, w, WG, k, Spl, Xl, Rpl, Pvl)
+        switch (en[0]) {
+        case 0: FC_PSI(0); break;
+        case 1: FC_PSI(1); break;
+        default: FC_PSI(2); break;
+        }
+#undef FC_PSI
+    }
+    /* M_pp: sum m Psi_e1 Psi_e2 = beta_e1^T Gram beta_e2, one precomputed term at a time (group_gram) */
+    double *FC_RESTRICT Mppl = s->Mppl;
+    for (int q = 0; q < g->n_pairs; q++) {
+        const int32_t *pq = pairs + 4 * q;
+        Mppl[pq[3]] += coef[pq[0]] * coef[pq[1]] * Gram[pq[2]];
+    }
 }
 
 /* points of a deploying member: extrusion kinematics (dynamics/eom.py _deploying_kinematics) */
@@ -1198,6 +1423,37 @@ static void joints_to_p(const fc_model *m, const double *p, fc_sums *sm, const f
     }
 }
 
+/* The channel of a deploying member (dynamics/eom.py kinematics): mu d of material at fixed
+   points rho (first moment c, second moment P per kg) moving at v = l_dot u, b = l_ddot u, no
+   elastic coordinates: e = b + 2 w x v + w x (w x rho) summed into S, Se, A1, P (and Sv, Uv, vv). */
+static void channel_sums(const double *par, const double *w, double ld, double ldd, int extra, fc_sums *sm) {
+    const double mc = par[FC_DEP_MU] * par[FC_DEP_CHAN_LEN];
+    const double *u = par + FC_DEP_CHAN_U, *c = par + FC_DEP_CHAN_C, *P = par + FC_DEP_CHAN_P;
+    double wu[3], acc[3], cxa[3], wc[3], wwc[3], Pw[3], Pww[3];
+    cross(w, u, wu);
+    for (int a = 0; a < 3; a++) acc[a] = ldd * u[a] + 2.0 * ld * wu[a];
+    cross(c, acc, cxa);
+    cross(w, c, wc);
+    cross(w, wc, wwc);
+    for (int a = 0; a < 3; a++) Pw[a] = P[3 * a] * w[0] + P[3 * a + 1] * w[1] + P[3 * a + 2] * w[2];
+    cross(Pw, w, Pww);
+    for (int a = 0; a < 3; a++) {
+        sm->S[a] += mc * c[a];
+        sm->Se[a] += mc * (wwc[a] + acc[a]);
+        sm->A1[a] += mc * (Pww[a] + cxa[a]);
+        for (int b = a; b < 3; b++) sm->P[3 * a + b] += mc * P[3 * a + b];
+    }
+    if (extra) {
+        double cxu[3];
+        cross(c, u, cxu);
+        for (int a = 0; a < 3; a++) {
+            sm->Sv[a] += mc * ld * u[a];
+            sm->Uv[a] += mc * ld * cxu[a];
+        }
+        sm->vv += mc * ld * ld;
+    }
+}
+
 /* What fc_outputs needs of an evaluation besides x_dot. */
 typedef struct {
     fc_sums sm;
@@ -1272,8 +1528,7 @@ static int rhs_core(const fc_model *m, double t, const double *x, const fc_input
             group_points(m, g, w, W, WG, &sm, &s, extra);
             scatter(loc, g->k, nu, &s, 1, extra);
         } else if (g->kind == FC_GROUP_GRAM) {
-            gram_coef_static(m->iv + g->off_feat_i + 5, g->nf, s.pl, s.pdl, s.al, s.ga, s.de);
-            group_gram(m, g, 0, 1.0, 1.0, w, WG, &sm, &s);
+            group_gram_fixed(m, g, w, WG, &sm, &s);      /* its coefficients included */
             scatter(loc, g->k, nu, &s, 1, extra);
         } else if (g->kind == FC_GROUP_DGRAM) {
             const int d = g->member;
@@ -1319,13 +1574,15 @@ static int rhs_core(const fc_model *m, double t, const double *x, const fc_input
             s.Kp[i] = v;
         }
     }
-    /* deploying members: stowed material (rigid at the root), root momentum flux
-       F = mu l_dot^2 e1, and K = K_hat / l^3, D = D_hat / l */
+    /* deploying members: stowed stack (rigid at the stowage point), the channel from there to
+       the root (d > 0), root momentum flux F = mu l_dot^2 e1, and K = K_hat / l^3, D = D_hat / l */
     for (int d = 0; d < nd; d++) {
         const fc_dep *dp = m->deps + d;
         const double *par = dv + dp->off_par;
         const double l = lens[d], ld = lens[nd + d];
-        const double ms = par[FC_DEP_MU] * (par[FC_DEP_L] - l);
+        const double dch = par[FC_DEP_CHAN_LEN];
+        const double ms = par[FC_DEP_MU] * (par[FC_DEP_L] - dch - l);
+        if (dch > 0.0) channel_sums(par, w, ld, lens[2 * nd + d], extra, &sm);
         const double *sc = par + FC_DEP_STOW_C, *sP = par + FC_DEP_STOW_P, *root = par + FC_DEP_ROOT,
                      *e1 = par + FC_DEP_E1;
         double F[3], wS[3], wwS[3], Pw[3], Pww[3], rF[3];
@@ -1707,6 +1964,13 @@ int fc_outputs(const fc_model *m, double t, const double *x, const fc_inputs *u,
 
 int fc_outputs_call(const fc_call *c, int dynamics, double *y) {
     return fc_outputs(c->m, c->t, c->x, c->u, c->theta_dot, c->n2, dynamics, y, c->w);
+}
+
+/* count output samples of the same call (benchmarks: the cost a sample has in the C loop) */
+int fc_outputs_repeat(const fc_call *c, double *y, int64_t count) {
+    int rc = FC_OK;
+    for (int64_t i = 0; i < count; i++) rc = fc_outputs_call(c, 1, y);
+    return rc;
 }
 
 /* ------------------------------------------------------------------ momenta and velocity jumps */

@@ -74,7 +74,7 @@ extern "C" {
 #endif
 
 #define FC_MAGIC 0x43584C46      /* "FLXC" read as a little-endian int32 */
-#define FC_VERSION 2
+#define FC_VERSION 3
 
 enum { FC_GROUP_POINTS = 0, FC_GROUP_LINEAR = 1, FC_GROUP_DEPLOY = 2, FC_GROUP_GRAM = 3, FC_GROUP_DGRAM = 4 };
 
@@ -197,9 +197,13 @@ enum {
     FC_DEP_FROM = 3, FC_DEP_TO = 4, FC_DEP_START = 5, FC_DEP_DURATION = 6, FC_DEP_ACCEL = 7,
     FC_DEP_ROOT = 8,        /* 3: root position in B [m] */
     FC_DEP_E1 = 11,         /* 3: axis in B */
-    FC_DEP_STOW_C = 14,     /* 3: sum_o w_o (root + off_o): stowed first moment per kg */
-    FC_DEP_STOW_P = 17,     /* 9: sum_o w_o (root + off_o)(root + off_o)^T per kg */
-    FC_DEP_NPAR = 26
+    FC_DEP_STOW_C = 14,     /* 3: sum_o w_o (s + off_o): stowed first moment per kg, s the stowage point */
+    FC_DEP_STOW_P = 17,     /* 9: sum_o w_o (s + off_o)(s + off_o)^T per kg */
+    FC_DEP_CHAN_LEN = 26,   /* channel length d = |root - s| [m]: the stack holds mu (L - d - l) */
+    FC_DEP_CHAN_U = 27,     /* 3: (root - s) / d, the channel material's direction of motion (0 if d = 0) */
+    FC_DEP_CHAN_C = 30,     /* 3: the channel material's first moment per kg (its centroid) */
+    FC_DEP_CHAN_P = 33,     /* 9: its second moment per kg */
+    FC_DEP_NPAR = 42
 };
 
 /* The field order of the rows above, checked by the Python packer. */
@@ -211,7 +215,7 @@ enum {
     "group:kind,k,N,member,off_loc_i,off_m,off_r0,off_A,off_H,off_xi,off_dA,off_ddA,off_G,off_dG,off_ddG,off_mom," \
     "nf,n_psi,n_beta,n_pairs,off_feat_i,off_psi_i,off_pairs_i;" \
     "dep:k,off_loc_i,has_profile,has_accel,off_par,off_Khat,off_Dhat;" \
-    "dep_par:mu,L,fixed,from,to,start,duration,accel,root,e1,stow_c,stow_P;npar=26"
+    "dep_par:mu,L,fixed,from,to,start,duration,accel,root,e1,stow_c,stow_P,chan_len,chan_u,chan_c,chan_P;npar=42"
 
 /* A checked view of a data block (the arrays stay owned by the caller). */
 typedef struct fc_model {
@@ -315,6 +319,8 @@ FC_API int fc_rhs_call(const fc_call *c);
 FC_API int fc_outputs_call(const fc_call *c, int dynamics, double *y);
 /* fc_rhs_call repeated count times (benchmarks); returns the last status */
 FC_API int fc_rhs_repeat(const fc_call *c, int64_t count);
+/* fc_outputs_call (dynamics = 1) repeated count times into y (benchmarks); returns the last status */
+FC_API int fc_outputs_repeat(const fc_call *c, double *y, int64_t count);
 
 #ifdef __cplusplus
 }

@@ -119,6 +119,12 @@ static void orbit_at(const fp_prop *p, double t, double *theta_dot, double *n2) 
     } else {
         *theta_dot = p->theta_dot;
         *n2 = p->n2;
+        if (p->env && p->have_orbit) {      /* held rates (an FMU's inputs): the loads' CM still moves on the orbit */
+            double st[4];
+            fp_orbit_state(&p->orbit, t, st);
+            p->env->theta = st[0];
+            p->env->R = st[2];
+        }
     }
 }
 

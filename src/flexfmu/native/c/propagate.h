@@ -126,7 +126,8 @@ FC_API int fp_set_orbit(fp_prop *p, const fp_orbit *o);
 FC_API void fp_orbit_state(const fp_orbit *o, double t, double out[4]);
 /* Environment and actuator loads (loads/fl_loads.h, initialized by fl_init; NULL: none) in every right-hand
  * side and output; FP_ORBIT_KEPLER calls set env->theta and R at each time, and its orbit constants (call
- * after fp_set_orbit).  env stays owned by the caller.  FP_BAD_INPUT if it is not for this model. */
+ * after fp_set_orbit); FP_ORBIT_HELD calls too when an orbit is set (an FMU: theta_dot and n2 are its inputs,
+ * the loads' CM follows the orbit), else env->theta and R stay the caller's.  env stays owned by the caller.  FP_BAD_INPUT if it is not for this model. */
 FC_API int fp_set_loads(fp_prop *p, fl_env *env);
 /* The breakpoint convention (FP_BREAKPOINTS_*). */
 FC_API int fp_set_convention(fp_prop *p, int convention);

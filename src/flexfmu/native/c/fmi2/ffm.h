@@ -21,7 +21,7 @@
 
 #include <stdint.h>
 
-#define FFM_DESC_VERSION 1
+#define FFM_DESC_VERSION 2
 
 /* what a value reference is (ffm_var.kind) */
 enum { FFM_VAR_INPUT = 0, FFM_VAR_PARAM = 1, FFM_VAR_OUTPUT = 2, FFM_VAR_STATE = 3, FFM_VAR_DERIV = 4 };
@@ -35,7 +35,9 @@ enum {
     FFM_IN_THETA_DOT = 2,       /* orbital rate [rad/s] */
     FFM_IN_N2 = 3,              /* mu / R^3 [1/s^2] */
     FFM_IN_Q = 4,               /* generalized force on coordinate index [N or N m] */
-    FFM_IN_WHEEL = 5            /* motor torque of wheel index [N m] */
+    FFM_IN_WHEEL = 5,           /* motor torque of wheel index [N m] */
+    FFM_IN_LOAD = 6             /* input index of the environment and actuator loads (fl_env.u: the Sun
+                                   direction, density, dipole, throttle, gimbal motion; flexfmu.loads) */
 };
 
 /* parameter roles (ffm_param.role); index: see each */
@@ -52,8 +54,12 @@ enum {
     FFM_PAR_LINEAR = 9,         /* Boolean; only false is supported natively */
     FFM_PAR_STIFFENING = 10,    /* Boolean; structural: only the built value */
     FFM_PAR_RTOL = 11,          /* tunable */
-    FFM_PAR_TUMBLE = 12         /* tunable [rad] */
+    FFM_PAR_TUMBLE = 12,        /* tunable [rad] */
+    FFM_PAR_LOAD = 13           /* index: a double of the loads data (fl_dv: reflectivity, drag coefficient,
+                                   thrust, field, ...), written there before every evaluation; tunable */
 };
+/* the range check of a load parameter (ffm_param.check) */
+enum { FFM_CHECK_FINITE = 0, FFM_CHECK_NONNEG = 1, FFM_CHECK_UNIT = 2 };
 
 typedef struct ffm_var {
     int32_t kind;               /* FFM_VAR_* */
@@ -73,6 +79,7 @@ typedef struct ffm_param {
     int32_t tunable;            /* 1: settable after initialization */
     int32_t role, index;
     double start;               /* the built value */
+    int32_t check;              /* FFM_CHECK_* (load parameters; 0 for the others) */
 } ffm_param;
 
 typedef struct ffm_output {
@@ -103,6 +110,19 @@ typedef struct ffm_deploy {
     double rigid_below;         /* [m]: deploy_from/to must not be below it (flexible members) */
     int32_t flexible;
 } ffm_deploy;
+
+/* a time-table load ([[loads]], flexfmu.loads.table, every shape written as a table): its scalar history
+ * has the times table_data[off .. off + n) and the values table_data[off + n .. off + 2 n); 0 before the
+ * first time, the last value after the last, straight lines between the rows (linear) or each value held
+ * (linear = 0); right-continuous at the times.  coord >= 0: a generalized force on that coordinate [N or
+ * N m]; -1: a torque on B_c of the value times dir (B) [N m]. */
+typedef struct ffm_table {
+    int32_t coord;
+    int32_t linear;
+    int32_t n;
+    int32_t off;
+    double dir[3];
+} ffm_table;
 
 typedef struct ffm_desc {
     int32_t version;            /* FFM_DESC_VERSION */
@@ -142,6 +162,21 @@ typedef struct ffm_desc {
     const ffm_deploy *deploys;  /* n_dep */
     double max_tip_fraction;    /* config MAX_TIP_FRACTION */
     double stop_time_default;   /* DefaultExperiment stopTime [s] (information) */
+    /* environment and actuator loads (loads/fl_loads.h data, flexfmu.loads.registry.Environment.packed;
+     * n_fl_iv = 0: none) and the Keplerian orbit their centre of mass moves on (the configuration's [orbit]:
+     * an fp_orbit of propagate.h, 11 doubles, flexfmu.native.Orbit) */
+    const int32_t *fl_iv;
+    int64_t n_fl_iv;
+    const double *fl_dv;
+    int64_t n_fl_dv;
+    int32_t n_fl_inputs;
+    double loads_orbit[11];
+    /* time-table loads, and every break time of theirs (sorted, distinct: time events, step cuts) */
+    int32_t n_tables;
+    const ffm_table *tables;
+    const double *table_data;
+    int32_t n_table_bp;
+    const double *table_bp;
 } ffm_desc;
 
 /* the FMU's description, defined by the generated ffm_data.c */

@@ -15,6 +15,9 @@
 #define FFM_STATE_MAGIC 0x3154534e4c584c46ULL   /* "FLXLNST1" read as a little-endian uint64 */
 #define FFM_STATE_VERSION 1u
 
+/* ffm_desc.loads_orbit holds an fp_orbit as 11 doubles */
+typedef char ffm_loads_orbit_is_an_fp_orbit[sizeof(fp_orbit) == 11 * sizeof(double) ? 1 : -1];
+
 /* a communication point or breakpoint within this of t counts as t (the slave's _eps) */
 static double near_eps(double t) { return 1e-9 * (fabs(t) > 1.0 ? fabs(t) : 1.0); }
 
@@ -109,7 +112,7 @@ ffm_inst *ffm_new(const ffm_desc *d, int is_me, ffm_log_fn log, void *log_ctx, c
     s->log_ctx = log_ctx;
     s->phase = FFM_ST_INSTANTIATED;
     nd_total = (size_t)(2 * npar + 2 * nin + d->n_dv + 3 * size + nout + 9 + n + nw + 3 * nd + 4 * nd + size + nin +
-                        2 * (2 * size + nout) + 1);
+                        2 * (2 * size + nout) + d->n_fl_dv + d->n_fl_inputs + 2 + 3 + n);
     s->iv = (int32_t *)calloc((size_t)d->n_iv + 1, sizeof(int32_t));
     s->bp_jump = (int32_t *)calloc((size_t)(4 * nd + 1), sizeof(int32_t));
     p = (double *)calloc(nd_total, sizeof(double));
@@ -139,7 +142,11 @@ ffm_inst *ffm_new(const ffm_desc *d, int is_me, ffm_log_fn log, void *log_ctx, c
     s->fd_x = p; p += size;
     s->fd_u = p; p += nin;
     s->fd_plus = p; p += 2 * size + nout;
-    s->fd_minus = p;
+    s->fd_minus = p; p += 2 * size + nout;
+    s->fl_dv = p; p += d->n_fl_dv + 1;
+    s->fl_u = p; p += d->n_fl_inputs + 1;
+    s->torque_rate = p; p += 3;
+    s->Q_rate = p;
     /* the pristine block must be valid: the work buffer is sized from it */
     memcpy(s->iv, d->iv, sizeof(int32_t) * (size_t)d->n_iv);
     memcpy(s->dv, d->dv, sizeof(double) * (size_t)d->n_dv);
@@ -154,6 +161,22 @@ ffm_inst *ffm_new(const ffm_desc *d, int is_me, ffm_log_fn log, void *log_ctx, c
                  (int)s->m.n_dep, (int)s->m.h->n_outputs, n, nw, nd, nout);
         ffm_free(s);
         return NULL;
+    }
+    if (d->n_fl_iv > 0) {                   /* the loads: checked once, their record kept by the instance */
+        memcpy(s->fl_dv, d->fl_dv, sizeof(double) * (size_t)d->n_fl_dv);
+        if (fl_init(&s->env, d->fl_iv, d->n_fl_iv, s->fl_dv, d->n_fl_dv, s->fl_u, why, (int)sizeof why) != 0) {
+            snprintf(err, err_len, "the FMU's loads data is invalid: %s", why);
+            ffm_free(s);
+            return NULL;
+        }
+        if (s->env.h->n_inputs != d->n_fl_inputs || s->env.h->n != n) {
+            snprintf(err, err_len, "the FMU's loads data (%d inputs, n = %d) disagrees with its variables (%d load "
+                     "inputs, n = %d)", (int)s->env.h->n_inputs, (int)s->env.h->n, (int)d->n_fl_inputs, n);
+            ffm_free(s);
+            return NULL;
+        }
+        memcpy(&s->lorbit, d->loads_orbit, sizeof s->lorbit);
+        s->have_loads = 1;
     }
     s->w.size = fc_work_doubles(&s->m);
     s->w.buf = (double *)calloc((size_t)s->w.size + 1, sizeof(double));
@@ -194,6 +217,8 @@ void ffm_reset(ffm_inst *s) {
     s->tol_defined = 0;
     s->tol = 0.0;
     s->bp_next = 0;
+    s->tab_next = 0;
+    s->orbit_warned = 0;
     s->preview_ok = 0;
     s->n_steps = 0;
     s->error_cause[0] = '\0';
@@ -236,6 +261,43 @@ static void check_deploy(ffm_inst *s, int dep) {
             problem(s, "parameter %s = %.17g m is below the rigid minimum rigid_below = %.17g m of %s (the flexible "
                     "model is not valid there)", par_name(s, roles[e], dep), ends[e], dm->rigid_below, dm->name);
     }
+}
+
+/* a load parameter's value against its check (FFM_CHECK_*), as flexfmu.loads.registry.Environment.parameter_problems */
+static void check_load_value(ffm_inst *s, const ffm_param *pp, double v) {
+    if (!isfinite(v))
+        problem(s, "parameter %s = %g: must be finite", pp->name, v);
+    else if ((pp->check == FFM_CHECK_NONNEG || pp->check == FFM_CHECK_UNIT) && v < 0.0)
+        problem(s, "parameter %s = %.15g: must be >= 0", pp->name, v);      /* %.15g: as the slave's repr, mostly */
+    else if (pp->check == FFM_CHECK_UNIT && v > 1.0)
+        problem(s, "parameter %s = %.15g: must be <= 1", pp->name, v);
+}
+
+/* the value of loads double off: its parameter's, else the built one */
+static double load_double(const ffm_inst *s, int off) {
+    const int k = find_param(s->d, FFM_PAR_LOAD, off);
+    return k >= 0 ? s->par[k] : s->d->fl_dv[off];
+}
+
+/* the checks that span parameters: an srp load's specular + diffuse <= 1 (srp.py PAR: pressure, rho_s, rho_d) */
+static void check_load_rows(ffm_inst *s) {
+    const int srp = fl_kind_index("srp");
+    if (!s->have_loads) return;
+    for (int i = 0; i < s->env.h->n_loads; i++) {
+        const fl_row *r = s->env.rows + i;
+        double sum;
+        if (r->kind != srp || r->n_par < 3) continue;
+        sum = load_double(s, r->off_par + 1) + load_double(s, r->off_par + 2);
+        if (sum > 1.0)
+            problem(s, "parameters %s + %s = %.15g: must be <= 1 (the rest is absorbed)",
+                    par_name(s, FFM_PAR_LOAD, r->off_par + 1), par_name(s, FFM_PAR_LOAD, r->off_par + 2), sum);
+    }
+}
+
+/* write the load parameters into the loads data the evaluations read */
+static void apply_load_params(ffm_inst *s) {
+    for (int k = 0; k < s->d->n_params; k++)
+        if (s->d->params[k].role == FFM_PAR_LOAD) s->fl_dv[s->d->params[k].index] = s->par[k];
 }
 
 static void check_tip(ffm_inst *s, int k) {
@@ -291,10 +353,14 @@ int ffm_check_parameters(ffm_inst *s) {
         case FFM_PAR_TIP:
             check_tip(s, k);
             break;
+        case FFM_PAR_LOAD:
+            check_load_value(s, pp, v);
+            break;
         default:
             break;
         }
     }
+    check_load_rows(s);
     for (int dep = 0; dep < d->n_dep; dep++) check_deploy(s, dep);
     return s->msg[0] ? FFM_ERROR : FFM_OK;
 }
@@ -353,6 +419,9 @@ int ffm_configure(ffm_inst *s) {
     }
     s->prop = fp_create(&s->m, rtol, d->atol, d->size, why, (int)sizeof why);
     if (!s->prop) return fail(s, FFM_ERROR, "the integrator cannot be created: %s", why);
+    /* the loads: their centre of mass on the orbit at every time of a step (theta_dot, n2 stay the held inputs) */
+    if (s->have_loads && (fp_set_orbit(s->prop, &s->lorbit) != FP_OK || fp_set_loads(s->prop, &s->env) != FP_OK))
+        return fail(s, FFM_ERROR, "the loads cannot be set on the integrator: %s", fp_message(s->prop));
     s->n_bp = fp_breakpoints(s->prop, s->bp_t, s->bp_jump, 4 * d->n_dep);
     if (s->n_bp < 0 || s->n_bp > 4 * d->n_dep) return fail(s, FFM_ERROR, "too many deployment breakpoints");
     memcpy(s->par_cfg, s->par, sizeof(double) * (size_t)d->n_params);
@@ -368,6 +437,20 @@ int ffm_set_tunable(ffm_inst *s, int k, double value) {
         return fail(s, FFM_ERROR, "parameter %s = %.17g: must be in (0, 1); not applied", pp->name, value);
     if (pp->role == FFM_PAR_TUMBLE && !(value > 0.0))
         return fail(s, FFM_ERROR, "parameter %s = %.17g: must be > 0; not applied", pp->name, value);
+    if (pp->role == FFM_PAR_LOAD) {             /* checked with the others' current values; refused: the old stays */
+        const double old = s->par[k];
+        s->msg[0] = '\0';
+        s->par[k] = value;
+        check_load_value(s, pp, value);
+        check_load_rows(s);
+        if (s->msg[0]) {
+            const size_t len = strlen(s->msg);
+            s->par[k] = old;
+            snprintf(s->msg + len, sizeof s->msg - len, "; not applied");
+            return FFM_ERROR;
+        }
+        return FFM_OK;                          /* written into the loads data at the next evaluation */
+    }
     if (s->par[k] == value) return FFM_OK;
     s->par[k] = value;
     if (!configures(pp->role) || !s->prop) return FFM_OK;
@@ -385,8 +468,83 @@ static const double *eval_inputs(const ffm_inst *s) {
     return (!s->is_me && (s->phase & stepped)) ? s->u_out : s->u;
 }
 
-/* fc_inputs, theta_dot and mu / R^3 of the input values u */
-static void load_inputs(ffm_inst *s, const double *u, fc_inputs *fi, double *theta_dot, double *n2) {
+/* ------------------------------------------------------------------ time-table loads */
+/* value and slope of table tb on the piece that holds ref (right-continuous), as flexfmu.loads.table.Load
+ * value_at / slope_on, operation for operation */
+static void table_piece(const ffm_desc *d, const ffm_table *tb, double ref, double *v, double *slope) {
+    const double *ts = d->table_data + tb->off, *vs = ts + tb->n;
+    const int n = tb->n;
+    int i = 0;
+    *slope = 0.0;
+    if (ref < ts[0]) {
+        *v = 0.0;
+        return;
+    }
+    if (ref >= ts[n - 1]) {
+        *v = vs[n - 1];
+        return;
+    }
+    while (i + 1 < n && ts[i + 1] <= ref) i++;
+    if (!tb->linear) {
+        *v = vs[i];
+        return;
+    }
+    *v = vs[i] + (ref - ts[i]) / (ts[i + 1] - ts[i]) * (vs[i + 1] - vs[i]);
+    *slope = (vs[i + 1] - vs[i]) / (ts[i + 1] - ts[i]);
+}
+
+/* model exchange between two handled time events: a time inside the piece in force, so that an
+ * integrator overshooting the next break (or looking before the last) continues that piece; otherwise t */
+static double table_ref(const ffm_inst *s, double t) {
+    const ffm_desc *d = s->d;
+    double lo, hi;
+    if (!s->is_me || !d->n_table_bp || !(s->phase & (FFM_ST_EVENT | FFM_ST_CONT | FFM_ST_TERMINATED))) return t;
+    lo = s->tab_next > 0 ? d->table_bp[s->tab_next - 1] : -INFINITY;
+    hi = s->tab_next < d->n_table_bp ? d->table_bp[s->tab_next] : INFINITY;
+    if (t >= lo && t < hi) return t;
+    if (isfinite(lo) && isfinite(hi)) return 0.5 * (lo + hi);
+    return isfinite(hi) ? hi - 1.0 : lo + 1.0;
+}
+
+/* add the time tables at t to s->torque and s->Q; their slopes into s->torque_rate, s->Q_rate */
+static void add_tables(ffm_inst *s, double t) {
+    const ffm_desc *d = s->d;
+    const double ref = table_ref(s, t);
+    memset(s->torque_rate, 0, 3 * sizeof(double));
+    if (d->n) memset(s->Q_rate, 0, sizeof(double) * (size_t)d->n);
+    for (int k = 0; k < d->n_tables; k++) {
+        const ffm_table *tb = d->tables + k;
+        double v, slope;
+        table_piece(d, tb, ref, &v, &slope);
+        v += slope * (t - ref);
+        if (tb->coord >= 0) {
+            s->Q[tb->coord] += v;
+            s->Q_rate[tb->coord] += slope;
+        } else {
+            for (int a = 0; a < 3; a++) {
+                s->torque[a] += v * tb->dir[a];
+                s->torque_rate[a] += slope * tb->dir[a];
+            }
+        }
+    }
+}
+
+/* the loads see their centre of mass on the configuration's orbit: say once when the theta_dot input (a
+ * master's orbit) is not that orbit's rate at t, since the loads then do not follow the master's orbit */
+static void check_loads_orbit(ffm_inst *s, double t, double theta_dot) {
+    double st[4];
+    if (!s->have_loads || s->orbit_warned) return;
+    fp_orbit_state(&s->lorbit, t, st);
+    if (!(fabs(theta_dot - st[1]) <= 1e-6 * fabs(st[1]) + 1e-12)) {
+        s->orbit_warned = 1;
+        ffm_logf(s, FFM_WARNING, "logStatusWarning", "the input theta_dot = %.9g rad/s at t = %.9g s is not the rate "
+                 "%.9g rad/s of the orbit the environment and actuator loads see (the configuration's [orbit]): their "
+                 "centre of mass does not follow the master's orbit", theta_dot, t, st[1]);
+    }
+}
+
+/* fc_inputs, theta_dot and mu / R^3 of the input values u at time t (the time tables, the loads' orbit) */
+static void load_inputs(ffm_inst *s, const double *u, double t, fc_inputs *fi, double *theta_dot, double *n2) {
     const ffm_desc *d = s->d;
     memset(s->torque_dist, 0, 3 * sizeof(double));
     memset(s->torque_ctrl, 0, 3 * sizeof(double));
@@ -406,11 +564,22 @@ static void load_inputs(ffm_inst *s, const double *u, fc_inputs *fi, double *the
         }
     }
     for (int a = 0; a < 3; a++) s->torque[a] = s->torque_dist[a] + s->torque_ctrl[a];
+    if (d->n_tables) add_tables(s, t);
     fi->torque = s->torque;
     fi->Q = s->Q;
     fi->wheel = s->wheel;
     fi->lengths = NULL;
-    fi->env = NULL;             /* environment and actuator loads: not in native FMUs yet */
+    fi->env = NULL;
+    if (s->have_loads) {        /* the loads' inputs and parameters, their centre of mass on the orbit at s->t */
+        double st[4];
+        for (int i = 0; i < d->n_inputs; i++)
+            if (d->inputs[i].role == FFM_IN_LOAD) s->fl_u[d->inputs[i].index] = u[i];
+        apply_load_params(s);
+        fp_orbit_state(&s->lorbit, t, st);
+        s->env.theta = st[0];
+        s->env.R = st[2];
+        fi->env = &s->env;
+    }
 }
 
 /* model exchange: the lengths of the deployment mode in force (NULL: the profiles at t).
@@ -565,6 +734,9 @@ int ffm_initialize(ffm_inst *s) {
     /* the events at t0 are handled: the next one is after t0 */
     s->bp_next = 0;
     while (s->bp_next < s->n_bp && s->bp_t[s->bp_next] <= s->t0 + near_eps(s->bp_t[s->bp_next])) s->bp_next++;
+    s->tab_next = 0;
+    while (s->tab_next < d->n_table_bp && d->table_bp[s->tab_next] <= s->t0 + near_eps(d->table_bp[s->tab_next]))
+        s->tab_next++;
     s->n_steps = 0;
     s->preview_ok = 0;
     ffm_invalidate(s);
@@ -599,10 +771,10 @@ int ffm_do_step(ffm_inst *s, double t, double dt) {
     const ffm_desc *d = s->d;
     fp_advance *a = &s->adv;
     fc_inputs fi;
-    double thd, n2, h_before, ang[3], lim;
+    double thd, n2, h_before, ang[3], lim, seg_a;
     const double t_end = t + dt;
     char where[96];
-    int rc;
+    int rc, k = 0;
     if (!(isfinite(t) && isfinite(dt) && dt > 0.0))
         return fail(s, FFM_ERROR, "doStep at t = %.17g s: invalid communication step %.17g s (must be finite and > 0)",
                     t, dt);
@@ -610,20 +782,35 @@ int ffm_do_step(ffm_inst *s, double t, double dt) {
         return fail(s, FFM_ERROR, "doStep at t = %.17g s but the FMU is at t = %.17g s", t, s->t);
     snprintf(where, sizeof where, "doStep at t = %.9g s: ", t);
     if (check_inputs(s, s->u, where) != FFM_OK) return FFM_ERROR;
-    load_inputs(s, s->u, &fi, &thd, &n2);
     memcpy(s->xw, s->x, sizeof(double) * (size_t)d->size);
     h_before = fp_get_step(s->prop);
-    memset(a, 0, sizeof *a);
-    a->t = t;
-    a->t_end = t_end;
-    a->x = s->xw;
-    a->torque = s->torque;
-    a->Q = s->Q;
-    a->wheel = s->wheel;
-    a->theta_dot = thd;
-    a->n2 = n2;
-    a->orbit = FP_ORBIT_HELD;
-    rc = fp_advance_call(s->prop, a);
+    /* one call per segment between the break times of the time tables (the inputs affine on each) */
+    seg_a = t;
+    while (k < d->n_table_bp && d->table_bp[k] <= t + near_eps(t)) k++;
+    for (;;) {
+        const double seg_b = k < d->n_table_bp && d->table_bp[k] < t_end - near_eps(t_end) ? d->table_bp[k] : t_end;
+        load_inputs(s, s->u, seg_a, &fi, &thd, &n2);
+        check_loads_orbit(s, seg_a, thd);
+        if (d->n_tables && fp_set_input_rates(s->prop, seg_a, s->torque_rate, s->Q_rate) != FP_OK) {
+            fp_set_input_rates(s->prop, 0.0, NULL, NULL);
+            return fail(s, FFM_ERROR, "doStep at t = %.9g s refused: %s", t, fp_message(s->prop));
+        }
+        memset(a, 0, sizeof *a);
+        a->t = seg_a;
+        a->t_end = seg_b;
+        a->x = s->xw;
+        a->torque = s->torque;
+        a->Q = s->Q;
+        a->wheel = s->wheel;
+        a->theta_dot = thd;
+        a->n2 = n2;
+        a->orbit = FP_ORBIT_HELD;
+        rc = fp_advance_call(s->prop, a);
+        if (rc != FP_OK || seg_b >= t_end) break;
+        seg_a = seg_b;
+        k++;
+    }
+    if (d->n_tables) fp_set_input_rates(s->prop, 0.0, NULL, NULL);
     if (rc == FP_BAD_INPUT) {
         fp_set_step(s->prop, h_before);
         return fail(s, FFM_ERROR, "doStep at t = %.9g s refused: %s", t, a->message);
@@ -667,7 +854,8 @@ int ffm_derivatives(ffm_inst *s) {
     double thd, n2;
     int rc;
     if (s->xdot_ok) return FFM_OK;
-    load_inputs(s, eval_inputs(s), &fi, &thd, &n2);
+    load_inputs(s, eval_inputs(s), s->t, &fi, &thd, &n2);
+    check_loads_orbit(s, s->t, thd);
     fi.lengths = me_lengths(s, s->t);
     rc = fc_rhs(&s->m, s->t, s->x, &fi, thd, n2, s->xdot, &s->w);
     if (rc == FC_ERR_SINGULAR)
@@ -683,7 +871,7 @@ int ffm_outputs(ffm_inst *s, int full) {
     const int want = full ? 2 : 1;
     int rc;
     if (s->y_level >= want) return FFM_OK;
-    load_inputs(s, eval_inputs(s), &fi, &thd, &n2);
+    load_inputs(s, eval_inputs(s), s->t, &fi, &thd, &n2);
     fi.lengths = me_lengths(s, s->t);
     rc = fc_outputs(&s->m, s->t, s->x, &fi, thd, n2, full, s->y, &s->w);
     s->y_level = want;
@@ -706,8 +894,12 @@ double ffm_event_indicator(const ffm_inst *s) {
 }
 
 int ffm_next_event(const ffm_inst *s, double *next_time) {
-    if (s->bp_next >= s->n_bp) return 0;
-    *next_time = s->bp_t[s->bp_next];
+    const int dep = s->bp_next < s->n_bp, tab = s->tab_next < s->d->n_table_bp;
+    if (!dep && !tab) return 0;
+    if (dep && tab)
+        *next_time = fmin(s->bp_t[s->bp_next], s->d->table_bp[s->tab_next]);
+    else
+        *next_time = dep ? s->bp_t[s->bp_next] : s->d->table_bp[s->tab_next];
     return 1;
 }
 
@@ -733,6 +925,16 @@ int ffm_event_update(ffm_inst *s, int *values_changed, int *terminate, int *next
                      "(the host did not stop at nextEventTime)", tb, s->t);
         s->bp_next++;
     }
+    while (s->tab_next < s->d->n_table_bp &&
+           s->d->table_bp[s->tab_next] <= s->t + near_eps(s->d->table_bp[s->tab_next])) {
+        const double tb = s->d->table_bp[s->tab_next];
+        ffm_logf(s, FFM_OK, "logEvents", "time event at t = %.9g s: break of a time-table load at %.9g s", s->t, tb);
+        if (s->t > tb + near_eps(tb))
+            ffm_logf(s, FFM_WARNING, "logStatusWarning", "the time event at t = %.9g s is handled late, at t = %.9g s "
+                     "(the host did not stop at nextEventTime)", tb, s->t);
+        s->tab_next++;
+        ffm_invalidate(s);                      /* the right-hand side changes here */
+    }
     ffm_angles(s->x, ang);
     lim = par_of(s, FFM_PAR_TUMBLE, 0, INFINITY);
     for (int k = 0; k < 3; k++)
@@ -753,7 +955,7 @@ static int evaluate_all(ffm_inst *s, const double *xv, const double *uv, int nee
     fc_inputs fi;
     double thd, n2;
     int rc;
-    load_inputs(s, uv, &fi, &thd, &n2);
+    load_inputs(s, uv, s->t, &fi, &thd, &n2);
     fi.lengths = me_lengths(s, s->t);
     memcpy(out, xv, sizeof(double) * (size_t)d->size);
     if (need_xdot) {
@@ -813,7 +1015,7 @@ int ffm_directional(ffm_inst *s, const ffm_var *unknown, size_t n_unknown, const
 typedef struct ffm_state_head {
     uint64_t magic, fingerprint;
     uint32_t version, n_doubles;
-    int32_t phase, is_me, bp_next, tol_defined, preview_ok, reserved;
+    int32_t phase, is_me, bp_next, tol_defined, preview_ok, tab_next;    /* tab_next: was reserved (0) */
 } ffm_state_head;
 
 static size_t state_doubles(const ffm_desc *d) {
@@ -849,6 +1051,7 @@ void ffm_snapshot(const ffm_inst *s, void *buf) {
     head.phase = s->phase;
     head.is_me = s->is_me;
     head.bp_next = s->bp_next;
+    head.tab_next = s->tab_next;
     head.tol_defined = s->tol_defined;
     head.preview_ok = 0;
     memcpy(b, &head, sizeof head);
@@ -922,6 +1125,7 @@ int ffm_restore(ffm_inst *s, const void *buf) {
     memcpy(s->par, v + k, sizeof(double) * (size_t)d->n_params);
     s->phase = head.phase;
     s->bp_next = head.bp_next;
+    s->tab_next = head.tab_next;
     s->tol_defined = head.tol_defined;
     s->preview_ok = 0;
     s->error_cause[0] = '\0';
@@ -933,6 +1137,9 @@ int ffm_restore(ffm_inst *s, const void *buf) {
         fp_set_step(s->prop, h);
         if (s->bp_next < 0 || s->bp_next > s->n_bp)
             return fail(s, FFM_ERROR, "the FMU state's event index %d is outside 0 .. %d", s->bp_next, s->n_bp);
+        if (s->tab_next < 0 || s->tab_next > d->n_table_bp)
+            return fail(s, FFM_ERROR, "the FMU state's time-table event index %d is outside 0 .. %d", s->tab_next,
+                        (int)d->n_table_bp);
     }
     return FFM_OK;
 }

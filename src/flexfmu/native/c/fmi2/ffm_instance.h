@@ -72,6 +72,18 @@ typedef struct ffm_inst {
     double *bp_t;
     int32_t *bp_jump;
 
+    /* environment and actuator loads (have_loads: d->n_fl_iv > 0): their record, data with the
+     * parameters written in, inputs, and the orbit of their centre of mass */
+    int have_loads;
+    int orbit_warned;           /* the theta_dot input left the loads' orbit: said once */
+    fl_env env;
+    double *fl_dv, *fl_u;
+    fp_orbit lorbit;
+
+    /* time-table loads: the first break not yet handled (model exchange), their rates on a step's segment */
+    int tab_next;
+    double *torque_rate, *Q_rate;
+
     /* the continuous state */
     double t;
     double *x;
