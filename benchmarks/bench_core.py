@@ -30,7 +30,7 @@ from flexfmu import native
 from flexfmu.config import load_spacecraft
 from flexfmu.dynamics.eom import Inputs, derivative
 from flexfmu.dynamics.structure import build
-from flexfmu.simulate import initial_state
+from flexfmu.propagate import initial_state
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _procenv import user_env  # noqa: E402  (children run as a user's: bytecode cached)

@@ -29,7 +29,7 @@ from flexfmu.config import load_spacecraft
 from flexfmu.dynamics.eom import Inputs, derivative
 from flexfmu.dynamics.outputs import evaluate_outputs
 from flexfmu.dynamics.structure import build
-from flexfmu.simulate import initial_state
+from flexfmu.propagate import initial_state
 
 BUDGET_US = {"sfu": 2.0, "pmc": 10.0}
 

@@ -5,7 +5,7 @@
 The built-in ``sfu`` over 2700 s (half an orbit, the pedals deploying over [0, 600] s),
 the equivalent of ``flexfmu simulate sfu --stop-time 2700 [--interval 0.02]``:
 
-* ``integration``: flexfmu.propagate.simulate_native, its result's wall_time (the
+* ``integration``: flexfmu.simulate.simulate_native, its result's wall_time (the
   chunked C calls, samples included), and the whole call (with the Propagator's
   creation and the stiffness check);
 * ``process``: the wall time of a fresh interpreter that imports flexfmu, builds the
@@ -43,7 +43,7 @@ SCRIPT = textwrap.dedent("""
     model, orbit = build(sc), sc.orbit.to_orbit()
     dt = None if sys.argv[2] == "default" else float(sys.argv[2])
     if sys.argv[1] == "native":
-        from flexfmu.propagate import simulate_native
+        from flexfmu.simulate import simulate_native
         res = simulate_native(model, orbit, {stop}, output_interval=dt)
     else:
         from flexfmu.simulate import simulate
@@ -60,7 +60,7 @@ def _median(values):
 def in_process(repeat: int, scipy_fine: bool) -> dict:
     from flexfmu.config import load_spacecraft
     from flexfmu.dynamics.structure import build
-    from flexfmu.propagate import simulate_native
+    from flexfmu.simulate import simulate_native
     from flexfmu.simulate import simulate
 
     sc = load_spacecraft("sfu")

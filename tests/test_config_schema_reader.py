@@ -238,7 +238,7 @@ def test_no_two_packages_import_each_other_at_module_level():
 
 
 def test_importing_fem_and_its_stage_name_imports_no_config():
-    code = ("import sys, flexfmu.fem, flexfmu.fem.stages, flexfmu.fem.commands\n"
+    code = ("import sys, flexfmu.fem, flexfmu.fem.stages, flexfmu.fem.analysis\n"
             "print(sorted(m for m in sys.modules if m.startswith('flexfmu.config')))\n"
             "from flexfmu.fem.stages import load_stage\n"
             "import flexfmu.config.stages as s\n"

@@ -29,7 +29,7 @@ from flexfmu.config import ConfigError, spacecraft_from_dict
 from flexfmu.config import loader as L
 from flexfmu.dynamics.outputs import output_names
 from flexfmu.dynamics.structure import build
-from flexfmu.simulate import initial_state
+from flexfmu.propagate import initial_state
 
 DELETE = object()
 

@@ -15,7 +15,8 @@ from scipy.linalg import solve_continuous_are
 from flexfmu.cli import main
 from flexfmu.closed_loop import control_for_run, simulate_controlled
 from flexfmu.config import load_spacecraft, loads_spacecraft
-from flexfmu.control import (Controller, ControlSpec, LQRLaw, PDLaw, SampleClock, ZeroOrderHold, lqr_design,
+from flexfmu.config.control import ControlSpec
+from flexfmu.control import (Controller, LQRLaw, PDLaw, SampleClock, ZeroOrderHold, law_of, lqr_design,
                              pd_defaults)
 from flexfmu.dynamics.linear import linearize
 from flexfmu.dynamics.structure import build
@@ -202,10 +203,10 @@ def test_control_table_is_read_with_defaults_from_the_model():
     sc, m = rigid(extra='[control]\nkind = "pd"\nsample_period = 0.5\nkd = [1.0, 2.0, 3.0]\n'
                         'torque_max = 0.2\npitch_ref = 0.01\n')
     assert sc.control == ControlSpec("pd", 0.5, 0.2, kd=(1.0, 2.0, 3.0), pitch_ref=0.01)
-    law = sc.control.law(m)
+    law = law_of(sc.control, m)
     assert law == PDLaw(pd_defaults(m).kp, (1.0, 2.0, 3.0), 0.2) and sc.control.ref == (0.01, 0.0, 0.0)
     sc, m = rigid(extra='[control]\nkind = "lqr"\nsample_period = 2\nq_rate = 7.0\n')
-    assert sc.control.law(m) == LQRLaw(q_rate=7.0)
+    assert law_of(sc.control, m) == LQRLaw(q_rate=7.0)
     assert rigid()[0].control is None
 
 
@@ -295,19 +296,19 @@ WALK = [("kind", LQR_BASE, "pd"), ("sample_period", PD_BASE, 2.0), ("torque_max"
 
 
 def _torques(table: dict) -> bytes:
-    from flexfmu.control import control_from_mapping
+    from flexfmu.config.control import control_from_mapping
 
     sc = loads_spacecraft(FLEX)
     m = build(sc)
     spec = control_from_mapping(table)
-    run = simulate_controlled(m, sc.orbit.to_orbit(), 6.0, Controller.of(m, spec.law(m)), spec.clock(),
+    run = simulate_controlled(m, sc.orbit.to_orbit(), 6.0, Controller.of(m, law_of(spec, m)), SampleClock(spec.sample_period),
                               ref=spec.ref, output_interval=1.0)
     assert run.result.status == 0
     return run.sample_t.tobytes() + run.torque.tobytes()
 
 
 def test_every_control_key_has_a_walk_case():
-    from flexfmu.control import CONTROL_KEYS
+    from flexfmu.config.control import CONTROL_KEYS
 
     assert sorted(k for k, _, _ in WALK) == sorted(CONTROL_KEYS)
 

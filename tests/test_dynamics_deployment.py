@@ -28,7 +28,8 @@ from flexfmu.dynamics.attitude import quat_to_dcm, rot_x
 from flexfmu.dynamics.eom import kinematics, mass_terms
 from flexfmu.dynamics.invariants import invariants
 from flexfmu.dynamics.structure import build
-from flexfmu.simulate import deployment_breakpoints, simulate
+from flexfmu.propagate import deployment_breakpoints
+from flexfmu.simulate import simulate
 
 U = Distribution.uniform
 PLATE = Profile(3.0, 9.7, 50.3, start=1.3)                       # 0.1332 m/s, jumps at 1.3 and 51.6 s

@@ -188,7 +188,7 @@ def c_momentum_run(model, stop=STOP):
 
 
 def model_state(model) -> np.ndarray:
-    from flexfmu.simulate import initial_state
+    from flexfmu.propagate import initial_state
 
     sc = model.spacecraft
     return initial_state(model, sc.orbit.to_orbit())

@@ -25,7 +25,8 @@ from flexfmu import native
 from flexfmu.config import load_spacecraft
 from flexfmu.dynamics.eom import kinematics, lengths_at, mass_terms, stiffness_damping
 from flexfmu.dynamics.structure import build
-from flexfmu.simulate import OMEGA_REF, RESOLUTION, absolute_tolerances, run
+from flexfmu.propagate import OMEGA_REF, RESOLUTION, absolute_tolerances
+from flexfmu.simulate import run
 
 
 @pytest.mark.parametrize("name", ["sfu", "pmc"])

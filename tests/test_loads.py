@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from flexfmu import native
-from flexfmu.config.errors import ConfigError
+from flexfmu.problems import ConfigError
 from flexfmu.config.model import CentralBody, Distribution, Member, Modes, Options, OrbitSpec, Spacecraft
 from flexfmu.dynamics.eom import stiffness_damping
 from flexfmu.dynamics.structure import build

@@ -74,7 +74,7 @@ def test_order_and_flags_follow_the_groups(model):
 
 def test_state_outputs_are_the_full_evaluation_where_state_only(model):
     from flexfmu.dynamics.eom import Inputs
-    from flexfmu.simulate import initial_state
+    from flexfmu.propagate import initial_state
 
     orbit = KeplerOrbit.from_period(5400.0)
     x = initial_state(model, orbit)
@@ -117,7 +117,7 @@ def test_registration_errors(added):
 
 def test_a_group_returning_the_wrong_count_is_named(model):
     from flexfmu.dynamics.eom import Inputs
-    from flexfmu.simulate import initial_state
+    from flexfmu.propagate import initial_state
 
     bad = O.OutputGroup("test_bad", lambda m: [O.OutputSpec("a", "1", ""), O.OutputSpec("b", "1", "")], False,
                         lambda s: [1.0])

@@ -292,3 +292,20 @@ def test_rigid_pitch_with_the_model_inertia_gives_flexfmus_b1_swing():
     res = simulate(build(sc), sc.orbit.to_orbit(), stop_time=2700.0, output_interval=5.0)
     # the elastic pedals change the swing by ~1e-5 of it (measured 6e-6)
     assert psi.min() == pytest.approx(res.column("pitch").min(), rel=1e-4)
+
+
+def test_the_stowage_verdict_follows_the_runs():
+    import reproduction_report as R
+
+    deg = math.radians
+    runs = [dict(r=2.45, r_stow=rs, b1_min=-deg(18), b7_max=deg(p), verdicts=("completed", "completed"), peak=deg(p))
+            for rs, p in ((1.0, 61.9), (2.0, 53.0), (2.45, 48.6))]
+    text = R.stowage_verdict(runs)
+    assert "survive every geometry" in text and "all 6 runs completed" in text
+    assert "61.9° (roots at 2.45 m, stacks at 1 m), 28.1° short" in text
+    assert "falls as the stack moves outward" in text
+    runs[1]["b7_max"] = deg(70.0)                           # not monotonic any more
+    assert "does not change monotonically" in R.stowage_verdict(runs)
+    runs[0]["verdicts"] = ("completed", "tumbled")
+    text = R.stowage_verdict(runs)
+    assert "do not survive every geometry" in text and "roots 2.45 m / stacks 1 m (completed/tumbled)" in text

@@ -122,7 +122,7 @@ def _check_attitude_hold(path, fmu_dir, tmp_path):
     J = mass_terms(model, kinematics(model, 0.0, z, z, lengths_at(model, 0.0))).J
     n2 = craft.orbit.to_orbit().n ** 2
     from flexfmu.cosim.run import resolve_fmu
-    from flexfmu.cosim.units import FMUUnit
+    from flexfmu.cosim.participants import FMUUnit
 
     kp = FMUUnit("c", str(resolve_fmu("controller", path.parent, fmu_dir))).variables["kp_x"].start   # the run's
     tau = spec["sc"].parameters["torque_dist_x"]

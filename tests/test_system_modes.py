@@ -69,7 +69,8 @@ def test_agrees_with_component_mode_model(pmc_system):
 
 def test_torque_free_conserves_angular_momentum():
     from flexfmu.dynamics.invariants import invariants
-    from flexfmu.simulate import initial_state, simulate
+    from flexfmu.propagate import initial_state
+    from flexfmu.simulate import simulate
 
     text = """
     [system_modes]

@@ -5,7 +5,7 @@
 Writes DIR/reproduction.md (default docs/) and its plots under DIR/reproduction/, plus
 DIR/reproduction/rows.json (the rows as data).  Every value comes from a run made here:
 scenarios through ``flexfmu.run`` (the FMUs and the master), ``flexfmu modes`` (through
-``flexfmu.fem.commands.analyse``), ``flexfmu linearize`` (``flexfmu.dynamics.linear``) and, for
+``flexfmu.fem.analysis.analyse``), ``flexfmu linearize`` (``flexfmu.dynamics.linear``) and, for
 the sensitivity sweeps that change the spacecraft's geometry, the monolithic
 ``flexfmu.simulate`` (the same compiled core; a geometry change would otherwise build one FMU
 per point).  The formulas are in tools/reproduction/formulas.py (unit-tested).
@@ -583,8 +583,8 @@ def fe_analysis(fast=False):
     first array / truss frequencies of every stage."""
     import tempfile
 
-    from flexfmu.fem.commands import analyse
-    from flexfmu.fem.stages import stage_path
+    from flexfmu.config.stages import load_stage_model, stage_path
+    from flexfmu.fem.analysis import analyse
 
     base_text = stage_path("mb1").read_text()
     variants = []
@@ -593,14 +593,14 @@ def fe_analysis(fast=False):
         for label, ch in (MB1_VARIANTS[:1] + MB1_VARIANTS[-2:] if fast else MB1_VARIANTS):
             p = Path(tmp) / "mb1.toml"
             p.write_text(_stage_variant(base_text, ch))
-            res = analyse(str(p), count=60, element_length=ch.get("h"))
+            res = analyse(load_stage_model(str(p), element_length=ch.get("h")), count=60)
             n = count_below(res)
             if n >= 60 - res["n_rigid"]:
                 raise RuntimeError(f"MB-1 {label}: all 60 computed modes are below 5 Hz; ask for more")
             fl = [m["frequency_hz"] for m in res["modes"] if not m["rigid"]]
             variants.append(dict(label=label, count=n, f_below=max(f for f in fl if f < 5.0),
                                  f_above=min(f for f in fl if f >= 5.0)))
-        base = analyse("mb1", count=60)
+        base = analyse(load_stage_model("mb1"), count=60)
     elastic = [m for m in base["modes"] if not m["rigid"]]
     first = elastic[0]
     first_array = next(m for m in elastic if m["dominant"] in ("B6", "B7"))
@@ -611,7 +611,7 @@ def fe_analysis(fast=False):
               modes=[(m["frequency_hz"], m["dominant"], m["direction"]) for m in elastic[:30]])
     stages = {}
     for name in ("mb1", "mb2", "mb3", "pmc"):
-        r = analyse(name, count=40)
+        r = analyse(load_stage_model(name), count=40)
         el = [m for m in r["modes"] if not m["rigid"]]
         arr = next(m["frequency_hz"] for m in el if m["dominant"] in ("B6", "B7", "B8", "B9"))
         tr = next((m["frequency_hz"] for m in el if m["dominant"] in ("truss", "cluster")), math.nan)
@@ -749,10 +749,41 @@ def explain_momentum(ctx: Ctx) -> dict:
                           "B2.deploy.from": 9.7, "B2.deploy.to": 3.0, "B2.deploy.duration": 300.0})
         b7 = ctx.runner.monolithic("sfu", ov7, stop_t, label=f"B7 5 min, roots at {r} m, stacks at {rs} m")
         runs.append(dict(r=r, r_stow=rs, dm=2 * (57.0 / 9.7) * (d - (F.SFU_ROOT - F.SFU_STOW)),
-                         b1_min=b1.min("pitch"), b7_max=b7.max("pitch")))
+                         b1_min=b1.min("pitch"), b7_max=b7.max("pitch"), verdicts=(b1.verdict, b7.verdict),
+                         peak=max(b1.peak("pitch"), b7.peak("pitch"))))
     out["root_runs"] = runs
     out["stowage_option"] = stowage_available()
     return out
+
+
+def stowage_verdict(runs: list) -> str:
+    """Whether the study's in-plane stability conclusions survive the root / stowage geometries of
+    ``runs`` (each with its two verdicts and its largest |pitch| [rad]): one sentence."""
+    tumbled = [x for x in runs if any(v != "completed" for v in x["verdicts"])]
+    worst = max(runs, key=lambda x: x["peak"])
+    where = f"roots at {worst['r']:g} m, stacks at {worst['r_stow']:g} m"
+    if tumbled:
+        names = ", ".join(f"roots {x['r']:g} m / stacks {x['r_stow']:g} m ({'/'.join(x['verdicts'])})" for x in tumbled)
+        return (f"**The stability conclusions do not survive every geometry**: {names}. The largest swing is "
+                f"{math.degrees(worst['peak']):.1f}° ({where}).")
+    return (f"**The study's in-plane conclusions survive every geometry above**: no B1 deployment or 5-minute B7 "
+            f"retrieval tumbles (all {2 * len(runs)} runs completed); the largest swing is "
+            f"{math.degrees(worst['peak']):.1f}° ({where}), {90 - math.degrees(worst['peak']):.1f}° short of the "
+            f"90° barrier." + _stack_trend(runs))
+
+
+def _stack_trend(runs: list) -> str:
+    """The retrieval swing against the stack radius at sfu's roots, from ``runs`` (a sentence, or "")."""
+    at_root = sorted((x for x in runs if x["r"] == F.SFU_ROOT), key=lambda x: x["r_stow"])
+    if len(at_root) < 2:
+        return ""
+    peaks = [abs(x["b7_max"]) for x in at_root]
+    falls = all(a > b for a, b in zip(peaks, peaks[1:]))
+    pairs = ", ".join(f"{math.degrees(p):.1f}° at {x['r_stow']:g} m" for x, p in zip(at_root, peaks))
+    return (f" With the roots at {F.SFU_ROOT:g} m the 5-minute retrieval's swing "
+            + ("falls as the stack moves outward" if falls else "does not change monotonically with the stack radius")
+            + f" ({pairs}): the retrieved material ends at the stack, so a stack further in makes a larger "
+              "inertia drop (the momentum bound above).")
 
 
 def stowage_available() -> bool:
@@ -1183,6 +1214,7 @@ def explanation_text(key: str, ctx: Ctx, E: dict, extra: dict) -> list[str]:
                  "B_c stays sfu's, so the total mass differs from 4000 kg by 2 μ (d − 0.45 m)): "
                  + "; ".join(f"r = {x['r']:g} m, r_s = {x['r_stow']:g} m ({x['dm']:+.1f} kg): B1 min "
                              f"{d(x['b1_min'])}, B7 5 min max {d(x['b7_max'])}" for x in m["root_runs"]) + ".")
+        L.append("- " + stowage_verdict(m["root_runs"]))
     elif key == "symmetry":
         m = E["symmetry"]
         L.append(f"- Out-of-plane the pedals extend along the orbit normal. Pitch inertia change over the "

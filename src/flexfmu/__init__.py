@@ -23,8 +23,12 @@ def run(scenario, overrides=None, **kwargs):
     Keywords: ``stop_time`` [s], ``out`` (a folder: write results.csv and summary.json
     there; default None: nothing is written but missing FMUs), ``fmus`` (default
     ~/.cache/flexfmu/fmus), ``plots``, ``overwrite``, ``rebuild``, ``progress``.
+    A path ending in ``.ssp`` is an SSP file, imported and run (:func:`flexfmu.ssp.run.run`).
     See :func:`flexfmu.cosim.run.run`."""
-    from .cosim.run import run as _run
+    if str(scenario).lower().endswith(".ssp"):
+        from .ssp.run import run as _run
+    else:
+        from .cosim.run import run as _run
 
     return _run(scenario, overrides, **kwargs)
 

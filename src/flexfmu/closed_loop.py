@@ -15,19 +15,19 @@ does not: they differ by that step error.  Units: SI, times in s.
 from __future__ import annotations
 
 import dataclasses
-import time as _time
 from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from .config.errors import ConfigError, Problem
-from .control import KINDS, ControlSpec, Controller, SampleClock, ZeroOrderHold
+from .config.control import KINDS, ControlSpec
+from .control import Controller, SampleClock, ZeroOrderHold
 from .dynamics.eom import Inputs
+from .dynamics.outputs import core_output_specs
 from .dynamics.structure import SystemModel
 from .orbit import KeplerOrbit
-from .propagate import Propagator, _environment, _load_schedule, _rhs_cost
-from .simulate import SimulationResult, check_solver, check_times, is_interrupt, start_run, stiffness_warning
+from .problems import ConfigError, Problem
+from .simulate import SimulationResult, simulate_native
 
 __all__ = ["ControlledRun", "simulate_controlled", "control_for_run", "control_summary"]
 
@@ -43,9 +43,29 @@ class ControlledRun:
     torque: np.ndarray
 
 
-def _edges(clock: SampleClock, breaks: Sequence[float], stop_time: float) -> list:
-    """The ends of the C calls: the sample instants, the load breaks inside (0, stop_time), stop_time."""
-    return sorted({*clock.instants(stop_time), *[b for b in breaks if 0.0 < b < stop_time], stop_time})
+class _SampledLaw:
+    """The hook of :func:`flexfmu.simulate.simulate_native` for a sampled controller: the law
+    evaluated on the core's state outputs at each sample instant, held (zero-order hold) until
+    the next; records the instants and torques."""
+
+    def __init__(self, controller: Controller, clock: SampleClock, ref: np.ndarray, measured: np.ndarray):
+        self.controller, self.clock, self.ref, self.measured = controller, clock, ref, measured
+        self.hold = ZeroOrderHold(clock, np.zeros(3))
+        self.sample_t: list = []
+        self.torques: list = []
+
+    def instants(self, stop_time: float) -> list:
+        return list(self.clock.instants(stop_time))
+
+    def torque(self, t: float, x: np.ndarray, prop) -> np.ndarray:
+        def law() -> np.ndarray:
+            y = prop.core.state_outputs(t, x, prop.orbit_state(t)[1])
+            tau = np.asarray(self.controller.torque(y[self.measured], self.ref), float)
+            self.sample_t.append(t)
+            self.torques.append(tau)
+            return tau
+
+        return self.hold.update(t, law)
 
 
 def simulate_controlled(model: SystemModel, orbit: KeplerOrbit, stop_time: float, controller: Controller,
@@ -56,92 +76,26 @@ def simulate_controlled(model: SystemModel, orbit: KeplerOrbit, stop_time: float
                         sink: Optional[Callable[[np.ndarray, np.ndarray], None]] = None,
                         should_stop: Optional[Callable[[], bool]] = None,
                         warn: Optional[Callable[[str], None]] = None, loads=()) -> ControlledRun:
-    """Integrate the closed loop from 0 to ``stop_time`` [s] (see the module docstring).
+    """Integrate the closed loop from 0 to ``stop_time`` [s] (see the module docstring):
+    :func:`flexfmu.simulate.simulate_native` with the sampled law as its hook.
 
     ``controller`` the law on ``model``; ``clock`` its sample period (> 0) from t0 = 0;
     ``ref`` the set points (pitch, roll, yaw) [rad].  The other arguments as
-    :func:`flexfmu.propagate.simulate_native` (``inputs`` and ``loads`` are added to the
+    :func:`flexfmu.simulate.simulate_native` (``inputs`` and ``loads`` are added to the
     control torque); a sample of the outputs at a sample instant or load break is taken
     after it (with the new torque).  Statuses as simulate: 0 completed, -1 failed (the
     integration, or the law on a non-finite measurement), -2 interrupted.
     Raises ValueError on bad arguments, before any work."""
-    stop_time, dt = check_times(stop_time, output_interval)
-    _, rtol, notes = check_solver("DOP853", rtol, atol, resolve=False)
     if not isinstance(controller, Controller) or controller.model is not model:
         raise ValueError("controller must be a flexfmu.control.Controller of this model (Controller.of(model, law))")
     if not (isinstance(clock, SampleClock) and clock.period > 0 and clock.t0 == 0.0):
         raise ValueError(f"clock must be a flexfmu.control.SampleClock with period > 0 s from t0 = 0, got {clock!r}")
-    ref = np.asarray(ref, float)
-    u = inputs if inputs is not None else Inputs.zero(model)
-    sched = _load_schedule(model, loads, u)
-    x, t_out, warnings_, note = start_run(model, orbit, x0, stop_time, dt, notes, warn)
-    prop = Propagator(model, rtol, atol, orbit=orbit)
-    hint = stiffness_warning(model, orbit, stop_time, "DOP853", atol, x, rhs_cost=_rhs_cost(prop.core, x))
-    if hint:
-        note(hint)
-    measured = np.array([prop.names.index(n) for n in controller.names])
-    breaks = set(sched.breaks(stop_time)) if sched is not None else set()
-    env = _environment(prop, orbit)
-    if env is not None:
-        breaks |= set(env.environment.breaks(stop_time))
-    edges = _edges(clock, sorted(breaks), stop_time)
-    Y = np.empty((t_out.size, prop.n_outputs))
-    X = np.empty((t_out.size, prop.size))
-    hold = ZeroOrderHold(clock, np.zeros(3))
-    sample_t: list = []
-    torques: list = []
-
-    def law(t: float, x: np.ndarray) -> np.ndarray:
-        y = prop.core.state_outputs(t, x, prop.orbit_state(t)[1])
-        tau = np.asarray(controller.torque(y[measured], ref), float)
-        sample_t.append(t)
-        torques.append(tau)
-        return tau
-
-    status, message, t_reached, done, n_rhs = 0, "completed", 0.0, 0, 0
-    wall0 = _time.perf_counter()
-    try:
-        x = prop.jump(0.0, x)
-        for i, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
-            if should_stop is not None and should_stop():
-                status, message = -2, f"interrupted at t = {t_reached:.6g} s"
-                break
-            last = i == len(edges) - 2
-            try:
-                tau = hold.update(a, lambda: law(a, x))
-            except ValueError as e:              # a non-finite measurement: data, not a crash
-                status, message = -1, f"control law failed at t = {a:.6g} s: {e}"
-                break
-            base = u if sched is None else sched.inputs_on(a, b)
-            if sched is not None and not sched.piecewise_constant:
-                prop.set_input_rates(a, *sched.rates_on(a, b))
-            if env is not None:                  # schedules (thrusters) are constant on a chunk
-                env.set_inputs(env.environment.inputs_at(a))
-            k1 = int(np.searchsorted(t_out, b, side="right" if last else "left"))
-            r = prop.advance(x, a, b, Inputs(np.asarray(base.torque, float) + tau, base.Q, base.wheel),
-                             sample_times=t_out[done:k1], out=Y[done:k1], states_out=X[done:k1], end_jump=not last)
-            n_rhs += r.stats.nfev + r.stats.output_evals
-            if sink is not None and r.samples.shape[0]:
-                sink(t_out[done:done + r.samples.shape[0]], r.samples)
-            done += r.samples.shape[0]
-            t_reached, x = r.t, r.x
-            if progress is not None:
-                progress(min(t_reached / stop_time, 1.0))
-            if r.status != "ok":
-                status, message = -1, r.message
-                break
-    except KeyboardInterrupt as e:               # between two chunks (a C call is not interrupted)
-        if not is_interrupt(e):
-            raise
-        status, message = -2, f"interrupted at t = {t_reached:.6g} s"
-    if done < t_out.size:
-        note(f"{t_out.size - done} of {t_out.size} planned samples not computed: the run ended at "
-             f"t = {t_reached:.6g} s" + (f", the last sample is at t = {t_out[done - 1]:.6g} s" if done else ""))
-    if status == 0 and warnings_:
-        message = f"completed with {len(warnings_)} warning{'s' if len(warnings_) > 1 else ''}"
-    res = SimulationResult(t_out[:done].copy(), Y[:done], prop.names, prop.units, X[:done], status, message,
-                           _time.perf_counter() - wall0, n_rhs, warnings_, t_reached, t_out.size)
-    return ControlledRun(res, np.array(sample_t), np.array(torques).reshape(-1, 3))
+    names = [s.name for s in core_output_specs(model)]
+    hook = _SampledLaw(controller, clock, np.asarray(ref, float), np.array([names.index(n) for n in controller.names]))
+    res = simulate_native(model, orbit, stop_time, output_interval=output_interval, rtol=rtol, atol=atol,
+                          inputs=inputs, x0=x0, progress=progress, sink=sink, should_stop=should_stop, warn=warn,
+                          loads=loads, hook=hook)
+    return ControlledRun(res, np.array(hook.sample_t), np.array(hook.torques).reshape(-1, 3))
 
 
 def control_for_run(spec: Optional[ControlSpec], kind: Optional[str] = None, sample_period: Optional[float] = None,

@@ -14,8 +14,8 @@ body y (the local vertical), roll about body z (the local horizontal).
 * :class:`Controller`: a law bound to a model (the gain designed once), evaluating the torque.
 * :class:`SampleClock` and :class:`ZeroOrderHold`: the torque computed at the first call at or
   after each sample instant t0 + k Ts and held until the next one.
-* :class:`ControlSpec`: the ``[control]`` table of a spacecraft description
-  (docs/spacecraft-toml.md), read by :func:`control_from_mapping`.
+* :func:`law_of`: the law of a ``[control]`` table (:class:`flexfmu.config.control.ControlSpec`,
+  the description, docs/spacecraft-toml.md) on a model.
 
 Used by ``flexfmu simulate`` (:mod:`flexfmu.closed_loop`) and wrapped by the controller FMU
 (``fmi/controller_slave.py``; the native controller's gain is computed here at build time).
@@ -23,44 +23,26 @@ No FMU import: importable without pythonfmu.
 """
 from __future__ import annotations
 
-import difflib
 import math
 from dataclasses import dataclass, field
-from typing import ClassVar, Mapping, Optional, Sequence
+from typing import ClassVar, Optional, Sequence
 
 import numpy as np
 
-from .config.errors import Collector, ConfigError, Problem
+from .config.control import LQR_WEIGHTS, REFS, ControlSpec, finite_number, three_numbers
 from .dynamics.linear import LinearModel, linearize, state_names
 from .dynamics.structure import SystemModel
+from .problems import Collector
 
-__all__ = ["PDLaw", "LQRLaw", "LQRGain", "Controller", "SampleClock", "ZeroOrderHold", "ControlSpec",
-           "lqr_design", "pd_defaults", "control_from_mapping", "KINDS", "PD_NATURAL_FREQUENCY", "PD_DAMPING"]
+__all__ = ["PDLaw", "LQRLaw", "LQRGain", "Controller", "SampleClock", "ZeroOrderHold", "law_of",
+           "lqr_design", "pd_defaults", "PD_NATURAL_FREQUENCY", "PD_DAMPING"]
 
-KINDS = ("pd", "lqr")
 PD_NATURAL_FREQUENCY = 0.1      # rad/s: the default PD gains' closed-loop natural frequency per axis
 PD_DAMPING = 0.7                # the default PD gains' damping ratio
 AXES = "xyz"
 ANGLES = ("pitch", "roll", "yaw")
-REFS = ("pitch_ref", "roll_ref", "yaw_ref")
 # body axis (x, y, z) -> index of its angle in (pitch, roll, yaw): pitch x, yaw y, roll z
 AXIS_ANGLE = (0, 2, 1)
-
-
-def _finite(c: Collector, key: str, v, low: Optional[float] = None, strict: bool = False) -> bool:
-    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-    if not ok:
-        return c.check(False, key, f"must be a finite number, got {v!r}")
-    if low is not None:
-        bad = v <= low if strict else v < low
-        return c.check(not bad, key, f"must be {'>' if strict else '>='} {low:g}, got {v!r}")
-    return True
-
-
-def _triple(c: Collector, key: str, v, unit: str, low: Optional[float] = 0.0) -> bool:
-    if not (isinstance(v, (tuple, list)) and len(v) == 3):
-        return c.check(False, key, f"must be 3 numbers [{unit}] about body x, y, z, got {v!r}")
-    return all([_finite(c, f"{key}[{i}]", x, low) for i, x in enumerate(v)])
 
 
 def _saturate(u: np.ndarray, torque_max: float) -> np.ndarray:
@@ -88,9 +70,9 @@ class PDLaw:
         for k in ("kp", "kd"):
             v = getattr(self, k)
             v = list(v) if isinstance(v, np.ndarray) else v
-            if _triple(c, k, v, "N.m/rad" if k == "kp" else "N.m.s/rad", low=None):
+            if three_numbers(c, k, v, "N.m/rad" if k == "kp" else "N.m.s/rad", low=None):
                 object.__setattr__(self, k, tuple(float(x) for x in v))
-        _finite(c, "torque_max", self.torque_max, 0.0)
+        finite_number(c, "torque_max", self.torque_max, 0.0)
         c.raise_if_any()
 
     def torque(self, angles: np.ndarray, rates: np.ndarray, ref: np.ndarray) -> np.ndarray:
@@ -125,13 +107,13 @@ class LQRLaw:
     r_torque: float = 1.0
     torque_max: float = 0.0
     kind: ClassVar[str] = "lqr"
-    weights: ClassVar[tuple] = ("q_angle", "q_rate", "q_modal", "q_modal_rate", "r_torque")
+    weights: ClassVar[tuple] = LQR_WEIGHTS
 
     def __post_init__(self):
         c = Collector(self)
         for k in self.weights:
-            _finite(c, k, getattr(self, k), 0.0, strict=(k == "r_torque"))
-        _finite(c, "torque_max", self.torque_max, 0.0)
+            finite_number(c, k, getattr(self, k), 0.0, strict=(k == "r_torque"))
+        finite_number(c, "torque_max", self.torque_max, 0.0)
         c.raise_if_any()
 
 
@@ -249,8 +231,8 @@ class SampleClock:
 
     def __post_init__(self):
         c = Collector(self)
-        _finite(c, "sample_period", self.period, 0.0)
-        _finite(c, "t0", self.t0)
+        finite_number(c, "sample_period", self.period, 0.0)
+        finite_number(c, "t0", self.t0)
         c.raise_if_any()
 
     def due(self, t: float, k: int) -> bool:
@@ -286,90 +268,13 @@ class ZeroOrderHold:
         return self.value
 
 
-# --------------------------------------------------------------------------- the [control] table
-PD_KEYS = ("kp", "kd")
-CONTROL_KEYS = ("kind", "sample_period", "torque_max") + PD_KEYS + LQRLaw.weights + REFS
-
-
-@dataclass(frozen=True)
-class ControlSpec:
-    """The ``[control]`` table: ``kind`` "pd" or "lqr", ``sample_period`` [s] > 0 (the torque
-    is held between samples), ``torque_max`` [N.m] (0: no saturation), the set points
-    ``pitch_ref``, ``roll_ref``, ``yaw_ref`` [rad]; for "pd" ``kp`` [N.m/rad] and ``kd``
-    [N.m.s/rad] about body x, y, z (None: :func:`pd_defaults`), for "lqr" the weights of
-    :class:`LQRLaw` (None: its defaults)."""
-
-    kind: str
-    sample_period: float
-    torque_max: float = 0.0
-    kp: Optional[tuple] = None
-    kd: Optional[tuple] = None
-    q_angle: Optional[float] = None
-    q_rate: Optional[float] = None
-    q_modal: Optional[float] = None
-    q_modal_rate: Optional[float] = None
-    r_torque: Optional[float] = None
-    pitch_ref: float = 0.0
-    roll_ref: float = 0.0
-    yaw_ref: float = 0.0
-
-    def __post_init__(self):
-        c = Collector(self)
-        if c.check(self.kind in KINDS, "kind", f"must be one of {', '.join(map(repr, KINDS))}, got {self.kind!r}"):
-            other = LQRLaw.weights if self.kind == "pd" else PD_KEYS
-            for k in other:
-                c.check(getattr(self, k) is None, k, f"not used by kind {self.kind!r}")
-        _finite(c, "sample_period", self.sample_period, 0.0, strict=True)
-        _finite(c, "torque_max", self.torque_max, 0.0)
-        for k in REFS:
-            _finite(c, k, getattr(self, k))
-        for k in PD_KEYS:
-            v = getattr(self, k)
-            if v is not None and _triple(c, k, v, "N.m/rad" if k == "kp" else "N.m.s/rad"):
-                object.__setattr__(self, k, tuple(float(x) for x in v))
-        for k in LQRLaw.weights:
-            if getattr(self, k) is not None:
-                _finite(c, k, getattr(self, k), 0.0, strict=(k == "r_torque"))
-        c.raise_if_any()
-
-    @property
-    def ref(self) -> tuple:
-        return (self.pitch_ref, self.roll_ref, self.yaw_ref)
-
-    def law(self, model: SystemModel):
-        """The :class:`PDLaw` or :class:`LQRLaw` of this table on ``model`` (defaults filled)."""
-        if self.kind == "pd":
-            d = pd_defaults(model, torque_max=self.torque_max)
-            return PDLaw(self.kp if self.kp is not None else d.kp, self.kd if self.kd is not None else d.kd,
-                         self.torque_max)
-        given = {k: getattr(self, k) for k in LQRLaw.weights if getattr(self, k) is not None}
-        return LQRLaw(**given, torque_max=self.torque_max)
-
-    def clock(self) -> SampleClock:
-        return SampleClock(self.sample_period)
-
-
-def _did_you_mean(name: str) -> str:
-    close = difflib.get_close_matches(name, CONTROL_KEYS, n=2, cutoff=0.6)
-    return f" (did you mean {' or '.join(map(repr, close))}?)" if close else ""
-
-
-def control_from_mapping(d, where: str = "control") -> ControlSpec:
-    """A :class:`ControlSpec` from a TOML table / dict; ConfigError with every problem, keys
-    under ``where``."""
-    if not isinstance(d, Mapping):
-        raise ConfigError(Problem(where, f"must be a table, got {type(d).__name__}"))
-    problems = [Problem(str(k), f"unknown key {k!r}{_did_you_mean(str(k))}; allowed keys: {', '.join(CONTROL_KEYS)}")
-                for k in d if k not in CONTROL_KEYS]
-    kw = {k: v for k, v in d.items() if k in CONTROL_KEYS}
-    for k in ("kind", "sample_period"):
-        if k not in kw:
-            problems.append(Problem(k, "missing required value" + (" ('pd' or 'lqr')" if k == "kind" else " [s] > 0")))
-    try:
-        spec = ControlSpec(**{"kind": None, "sample_period": None, **kw})
-    except ConfigError as e:
-        raise ConfigError(problems + [p for p in e.problems if p.key not in ("kind", "sample_period")
-                                      or p.key in kw]).located(where) from None
-    if problems:
-        raise ConfigError(problems).located(where)
-    return spec
+# --------------------------------------------------------------------------- the [control] table's law
+def law_of(spec: ControlSpec, model: SystemModel):
+    """The :class:`PDLaw` or :class:`LQRLaw` of the ``[control]`` table ``spec`` on ``model``
+    (defaults filled: :func:`pd_defaults`, :class:`LQRLaw`'s weights)."""
+    if spec.kind == "pd":
+        d = pd_defaults(model, torque_max=spec.torque_max)
+        return PDLaw(spec.kp if spec.kp is not None else d.kp, spec.kd if spec.kd is not None else d.kd,
+                     spec.torque_max)
+    given = {k: getattr(spec, k) for k in LQRLaw.weights if getattr(spec, k) is not None}
+    return LQRLaw(**given, torque_max=spec.torque_max)

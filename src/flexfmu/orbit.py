@@ -508,3 +508,15 @@ class FreeFlight(KeplerOrbit):
         z = np.zeros_like(np.asarray(t, float))
         r = np.stack([z + self.a * math.cos(self.nu0), z + self.a * math.sin(self.nu0), z], axis=-1)
         return r, np.zeros_like(r)
+
+
+class HeldRates:
+    """Duck-typed orbit (``state_scalar(t)`` as :meth:`KeplerOrbit.state_scalar`) whose orbital
+    rate ``theta_dot`` [rad/s] and ``n2`` = mu / R^3 [1/s^2] are held constant (the inputs of a
+    spacecraft FMU, a circular orbit's linearization); true anomaly, its acceleration and R are 0."""
+
+    def __init__(self, theta_dot: float, n2: float):
+        self._s = (0.0, float(theta_dot), 0.0, 0.0, float(n2))
+
+    def state_scalar(self, t):
+        return self._s

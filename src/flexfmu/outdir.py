@@ -31,7 +31,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Optional, Sequence
 
-from .config.errors import ConfigError, Problem
+from .problems import ConfigError, Problem
 
 MANIFEST = ".flexfmu-run.json"
 LOCK = ".flexfmu.lock"

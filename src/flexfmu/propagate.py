@@ -1,19 +1,20 @@
 """The propagator: the whole integration of a chunk in C, one foreign call per chunk.
 
 :class:`Propagator` owns a model's compiled core (:class:`flexfmu.native.Core`),
-its per-component tolerances (the rule of :func:`flexfmu.simulate.absolute_tolerances`),
+its per-component tolerances (the rule of :func:`absolute_tolerances`),
 the deployment breakpoints and velocity jumps (computed in C from the data
-block, equal to :func:`flexfmu.simulate.deployment_breakpoints`), an optional
+block, equal to :func:`deployment_breakpoints`), an optional
 tumble limit and the integrator's step size, which carries over from one
 :meth:`Propagator.advance` to the next (FMU doStep continuity).  One call
 integrates [t, t_end] with the inputs held, samples every output at the
 requested times from the dense output and returns the final state
 (``c/propagate.h`` documents the loop).
 
-:func:`simulate_native` is :func:`flexfmu.simulate.simulate` on top of it:
-the same sample grid (:func:`flexfmu.simulate.sample_times`), the same
-result type, chunks of 1/50 of the run (progress after each, Ctrl-C or
-``should_stop`` between two keeps what was computed, status -2).
+This module also owns what every driver of the equations starts from: the initial
+state (:func:`initial_state`), the absolute tolerances (:func:`absolute_tolerances`),
+the deployment breakpoints (:func:`deployment_breakpoints`) and the solvers' rtol floor
+(``MIN_RTOL``).  :func:`flexfmu.simulate.simulate_native` (a whole run over chunks),
+:mod:`flexfmu.closed_loop` and the spacecraft FMUs build on it; it imports neither.
 
 Statuses are data: ``AdvanceResult.status`` is ``"ok"``, ``"tumbled"`` or
 ``"failed"`` (with a message); invalid arguments raise ValueError naming
@@ -23,25 +24,106 @@ from __future__ import annotations
 
 import ctypes
 import math
-import time as _time
 from dataclasses import dataclass
-from typing import Callable, Optional, Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
 from . import native
-from .dynamics.eom import Inputs
 from .dynamics import outputs as _outputs
+from .dynamics.attitude import dcm_to_quat, euler_rate_matrix, euler_to_dcm
+from .dynamics.deployment import breakpoints
+from .dynamics.eom import Inputs, derivative, kinematics, lengths_at, mass_terms, stiffness_damping
+from .dynamics.invariants import velocity_jump
 from .dynamics.structure import SystemModel
 from .orbit import KeplerOrbit
-from .simulate import (MIN_RTOL, SimulationResult, absolute_tolerances, check_solver, check_times, initial_state,
-                       is_interrupt, start_run, stiffness_warning)
 
-__all__ = ["Propagator", "AdvanceResult", "AdvanceStats", "simulate_native", "CHUNKS"]
+__all__ = ["Propagator", "PythonPropagator", "start_state", "AdvanceResult", "AdvanceStats", "initial_state",
+           "absolute_tolerances", "deployment_breakpoints", "MIN_RTOL"]
 
-CHUNKS = 50                 # chunks per simulate_native run: progress and Ctrl-C granularity
+MIN_RTOL = 100 * np.finfo(float).eps   # scipy's floor: below it the solvers clamp silently
 STATUS = {native.FP_OK: "ok", native.FP_TUMBLED: "tumbled", native.FP_FAILED: "failed"}
-TUMBLE_STATUS = 1           # SimulationResult.status of a run ended by the tumble limit
+
+
+# --------------------------------------------------------------------------- what every run starts from
+def initial_state(model: SystemModel, orbit: KeplerOrbit) -> np.ndarray:
+    """State vector at t = 0 from the spacecraft's initial libration (Euler
+    angles and their rates relative to O), modal and wheel initial values."""
+    sc = model.spacecraft
+    ini = sc.initial
+    lay = model.layout
+    C_OB = euler_to_dcm(ini.pitch, ini.roll, ini.yaw)
+    x = np.zeros(lay.size)
+    x[lay.quaternion] = dcm_to_quat(C_OB)
+    theta_dot = orbit.state_scalar(0.0)[1]
+    w_BO = euler_rate_matrix(ini.roll, ini.yaw) @ np.array([ini.pitch_rate, ini.roll_rate, ini.yaw_rate])
+    x[lay.omega] = w_BO + theta_dot * C_OB[0, :]
+    x[lay.p] = model.p0
+    x[lay.p_dot] = model.pdot0
+    x[lay.wheels] = [w.speed for w in sc.wheels]
+    if lay.n_aux:                       # the loads' states (thermal lag, thruster delta-v): flexfmu.loads
+        from .loads.registry import aux_initial
+
+        x[lay.aux] = aux_initial(model, orbit, x)
+    return x
+
+
+OMEGA_REF = 1e-3     # rad/s: the rate scale of the attitude (its rates' tolerance is atol x OMEGA_REF)
+RESOLUTION = 1e-3    # the floor of a coordinate's tolerance, x atol [m or rad]: 1e-15 at the default atol
+
+
+def absolute_tolerances(model: SystemModel, atol: float = 1e-12) -> np.ndarray:
+    """Per-component absolute tolerances, each scaled with its coordinate's physical size
+    (docs/model.md "Integration"): ``atol`` [rad] on the quaternion, and every other
+    component's bound carries the same energy as the attitude rate's,
+    eps^2 = J_mean (atol OMEGA_REF)^2, in the mass and stiffness of the initial state:
+
+        omega_a: eps / sqrt(J_aa) [rad/s];  p_k: eps / sqrt(K_kk) [m or rad], at least
+        atol x RESOLUTION;  p_dot_k: p_k omega_k (= eps / sqrt(M_kk) above the floor), with
+        omega_k = sqrt(K_kk / M_kk) (OMEGA_REF for a coordinate without stiffness);
+        wheel speeds: eps / sqrt(J_w).
+
+    So a bending coordinate (tip metres) of a light, stiff member gets a tight bound and
+    one of a heavy, soft member a loose one, instead of one figure for all of them."""
+    lay = model.layout
+    n = lay.n
+    a = np.full(lay.size, float(atol))
+    lengths = lengths_at(model, 0.0) if model.deploying else None
+    p0 = model.p0 if model.p0 is not None else np.zeros(n)
+    mt = mass_terms(model, kinematics(model, 0.0, p0, np.zeros(n), lengths))
+    J_aa = np.clip(np.diag(mt.J), 1e-300, None)
+    eps = float(atol) * OMEGA_REF * math.sqrt(float(J_aa.mean()))
+    a[lay.omega] = eps / np.sqrt(J_aa)
+    if n:
+        M_kk = np.clip(np.diag(mt.M_pp), 1e-300, None)
+        K, _ = stiffness_damping(model, lengths[0] if lengths is not None else None)
+        w_k = np.sqrt(np.clip(np.diag(K), 0.0, None) / M_kk)
+        w_k = np.where(w_k > 0.0, w_k, OMEGA_REF)
+        # a stiff coordinate's bound eps / sqrt(K_kk) falls below the round-off of its quasi-static
+        # value (a 3 kHz mode: 2e-17 m), where no step passes the error test: floored at RESOLUTION,
+        # and its rate's bound is that of an oscillation of that size, p_k x omega_k
+        a[lay.p] = np.maximum(eps / np.sqrt(M_kk) / w_k, float(atol) * RESOLUTION)
+        a[lay.p_dot] = a[lay.p] * w_k
+    if lay.n_wheels:
+        a[lay.wheels] = eps / np.sqrt(np.clip(np.asarray(model.wheel_J, float), 1e-300, None))
+    if lay.n_aux:                       # a load's state: atol x its declared size (flexfmu.dynamics.layout.AuxState)
+        a[lay.aux] = float(atol) * np.array([s.scale for s in lay.aux_states])
+    return a
+
+
+def deployment_breakpoints(model: SystemModel, stop_time: float) -> list[tuple[float, bool]]:
+    """(time, jumps) breakpoints in [0, stop_time): ``jumps`` when the velocity is discontinuous."""
+    out: dict[float, bool] = {}
+    for dm in model.deploying:
+        pr = dm.profile
+        if pr is None:
+            continue
+        bps = breakpoints(pr.start, pr.duration, pr.from_length, pr.to_length, pr.acceleration)
+        for i, tb in enumerate(bps):
+            if 0.0 <= tb < stop_time:
+                jump = pr.acceleration is None          # constant velocity: jumps at start and end
+                out[tb] = out.get(tb, False) or jump
+    return sorted(out.items())
 
 
 @dataclass(frozen=True)
@@ -107,7 +189,7 @@ class Propagator:
     """Integrates a model in C, chunk by chunk (see the module docstring).
 
     ``rtol`` relative tolerance (>= 100 eps), ``atol`` the absolute tolerance of the
-    quaternion, scaled per component as :func:`flexfmu.simulate.absolute_tolerances`;
+    quaternion, scaled per component as :func:`absolute_tolerances`;
     ``orbit`` the Keplerian orbit used by :meth:`advance` calls that give no
     ``theta_dot``/``n2``; ``tumble_limit`` [rad] (None: no limit) on ``tumble_axes``;
     ``h_max`` [s] and ``max_steps`` (step attempts per call, 0: no limit) bound the
@@ -269,7 +351,7 @@ class Propagator:
         return y
 
     def initial_state(self, orbit: Optional[KeplerOrbit] = None, t0: float = 0.0) -> np.ndarray:
-        """The spacecraft's initial state (:func:`flexfmu.simulate.initial_state`) after any
+        """The spacecraft's initial state (:func:`initial_state`) after any
         velocity jump at ``t0`` [s]: the state :meth:`advance` expects at t0."""
         orbit = orbit if orbit is not None else self.orbit
         if orbit is None:
@@ -363,146 +445,6 @@ def _out_array(name: str, a: Optional[np.ndarray], shape: tuple) -> np.ndarray:
     return a
 
 
-# --------------------------------------------------------------------------- the whole run
-def chunk_edges(breakpoints: Sequence[float], stop_time: float, chunks: int = CHUNKS) -> list[float]:
-    """The ends [s] of the C calls of :func:`simulate_native`: the breakpoints in (0,
-    stop_time) and 0, stop_time, each interval between them cut into pieces of at most
-    stop_time / chunks.  The same edges as the segments of :func:`flexfmu.simulate.simulate`
-    (its ``_segments``; a test keeps them equal), where scipy's solver restarts, so that a
-    restarted run takes the same steps."""
-    piece = stop_time / float(chunks)
-    edges = sorted({0.0, stop_time, *[b for b in breakpoints if 0.0 <= b < stop_time]})
-    fine = [edges[0]]
-    for a, b in zip(edges[:-1], edges[1:]):
-        k = max(1, int(np.ceil((b - a) / piece - 1e-9)))
-        fine += [a + (b - a) * (i + 1) / k for i in range(k - 1)] + [b]
-    return fine
-
-
-def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
-                    output_interval: Optional[float] = None, rtol: float = 1e-9, atol: float = 1e-12,
-                    inputs: Optional[Inputs] = None, x0: Optional[np.ndarray] = None,
-                    progress: Optional[Callable[[float], None]] = None,
-                    sink: Optional[Callable[[np.ndarray, np.ndarray], None]] = None,
-                    should_stop: Optional[Callable[[], bool]] = None,
-                    warn: Optional[Callable[[str], None]] = None,
-                    tumble_limit: Optional[float] = None, chunks: int = CHUNKS,
-                    restart: bool = True, convention: str = "simulate", loads=()) -> SimulationResult:
-    """:func:`flexfmu.simulate.simulate` (method DOP853) with the integration in C.
-
-    Integrates from 0 to ``stop_time`` [s] in ``chunks`` C calls; samples every output on
-    :func:`flexfmu.simulate.sample_times` (every ``output_interval`` [s], default
-    stop_time / 500, and ``stop_time``); the state at t = 0 (``x0`` or the spacecraft's
-    initial state) gets the velocity jump of a deployment starting at 0, as in simulate.
-    After each chunk: ``progress(fraction)``, ``sink(t, y)`` with the chunk's samples,
-    ``should_stop()`` polled (True ends the run as interrupted, status -2, as does
-    Ctrl-C); ``warn(text)`` with each warning.  ``tumble_limit`` [rad] on pitch and roll
-    ends the run at the crossing with status 1 (None: no limit).  ``restart`` True selects a
-    new initial step at every chunk, as simulate restarts scipy's solver at every segment:
-    both then take the same steps and agree to round-off, far below the tolerance; False
-    carries the step size over (a few steps fewer, results equal to the tolerance).
-    ``convention`` at the deployment breakpoints: see :class:`Propagator`.
-    ``loads`` (:class:`flexfmu.loads.Load`) are added to ``inputs``: the chunks also end at
-    every load break (a table's times, a step, a pulse's ends), so each load is affine on a
-    chunk: each C call holds its value at the chunk's start, plus its slope times the time
-    since (:meth:`Propagator.set_input_rates`, only when a load is piecewise linear); a
-    sample at a break time is taken after the break, as in simulate.
-    Raises ValueError on bad times or tolerances, before any work."""
-    stop_time, dt = check_times(stop_time, output_interval)
-    _, rtol, notes = check_solver("DOP853", rtol, atol, resolve=False)
-    if not (isinstance(chunks, int) and chunks >= 1):
-        raise ValueError(f"chunks must be an integer >= 1, got {chunks!r}")
-    u = inputs if inputs is not None else Inputs.zero(model)
-    sched = _load_schedule(model, loads, u)
-    x, t_out, warnings_, note = start_run(model, orbit, x0, stop_time, dt, notes, warn)
-    prop = Propagator(model, rtol, atol, orbit=orbit, tumble_limit=tumble_limit, convention=convention)
-    hint = stiffness_warning(model, orbit, stop_time, "DOP853", atol, x, rhs_cost=_rhs_cost(prop.core, x))
-    if hint:
-        note(hint)
-    Y = np.empty((t_out.size, prop.n_outputs))
-    X = np.empty((t_out.size, prop.size))
-    extra = _Extra(model, orbit, u, sched)           # output groups added from outside (flexfmu.dynamics.outputs)
-    load_breaks = set(sched.breaks(stop_time)) if sched is not None else set()
-    env = _environment(prop, orbit)                  # [[environment]] / [[actuators]] of the spacecraft
-    if env is not None:
-        load_breaks |= set(env.environment.breaks(stop_time))
-    edges = chunk_edges([b for b, _ in prop.breakpoints] + sorted(load_breaks), stop_time, chunks)
-    status, message, t_reached, done, n_rhs, failures = 0, "completed", 0.0, 0, 0, 0
-    wall0 = _time.perf_counter()
-    try:
-        x = prop.jump(0.0, x)
-        for i, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
-            if should_stop is not None and should_stop():
-                status, message = -2, f"interrupted at t = {t_reached:.6g} s"
-                break
-            last = i == len(edges) - 2
-            if restart:
-                prop.reset_step()
-            # a sample at a load break belongs to the next chunk: after the break, as in simulate
-            k1 = int(np.searchsorted(t_out, b, side="left" if b in load_breaks else "right"))
-            if sched is not None and not sched.piecewise_constant:
-                prop.set_input_rates(a, *sched.rates_on(a, b))
-            if env is not None:                      # schedules (thrusters) are constant on a chunk
-                env.set_inputs(env.environment.inputs_at(a))
-            r = prop.advance(x, a, b, u if sched is None else sched.inputs_on(a, b), sample_times=t_out[done:k1], out=Y[done:k1], states_out=X[done:k1],
-                             end_jump=not last)           # simulate keeps the state before a jump at stop_time
-            n_rhs += r.stats.nfev + r.stats.output_evals
-            failures += r.stats.rhs_failures
-            if sink is not None and r.samples.shape[0]:
-                ts = t_out[done:done + r.samples.shape[0]]
-                sink(ts, extra.rows(ts, r.samples, r.states))
-            done += r.samples.shape[0]
-            t_reached = r.t
-            x = r.x
-            if progress is not None:
-                progress(min(t_reached / stop_time, 1.0))
-            if r.status == "tumbled":
-                status, message = TUMBLE_STATUS, r.message
-                break
-            if r.status != "ok":
-                status, message = -1, r.message
-                break
-    except KeyboardInterrupt as e:               # between two chunks (a C call is not interrupted)
-        if not is_interrupt(e):
-            raise
-        status, message = -2, f"interrupted at t = {t_reached:.6g} s"
-    if failures:
-        note(f"the mass matrix was singular in {failures} right-hand sides (those steps were rejected)")
-    if done < t_out.size:
-        note(f"{t_out.size - done} of {t_out.size} planned samples not computed: the run ended at "
-             f"t = {t_reached:.6g} s" + (f", the last sample is at t = {t_out[done - 1]:.6g} s" if done else ""))
-    if status == 0 and warnings_:
-        message = f"completed with {len(warnings_)} warning{'s' if len(warnings_) > 1 else ''}"
-    wall = _time.perf_counter() - wall0
-    return SimulationResult(t_out[:done].copy(), extra.rows(t_out[:done], Y[:done], X[:done]), prop.names + extra.names,
-                            prop.units + extra.units, X[:done], status, message, wall, n_rhs, warnings_, t_reached,
-                            t_out.size)
-
-
-class _Extra:
-    """The output groups added by :func:`flexfmu.dynamics.outputs.register_group`, evaluated in
-    Python from the sampled states after the core's outputs (nothing to do without them)."""
-
-    def __init__(self, model: SystemModel, orbit: KeplerOrbit, u: Inputs, sched):
-        self.model, self.orbit, self.u, self.sched = model, orbit, u, sched
-        self.groups = _outputs.extra_groups()
-        specs = [s for g in self.groups for s in g.specs(model)]
-        self.names = [s.name for s in specs]
-        self.units = [s.unit for s in specs]
-
-    def rows(self, t: np.ndarray, y: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """``y`` (the core's outputs at times t) with the added groups' columns appended."""
-        if not self.groups:
-            return y
-        cols = np.empty((t.size, len(self.names)))
-        for i, ti in enumerate(t):
-            _, thd, _, _, n2 = self.orbit.state_scalar(float(ti))
-            u = self.u if self.sched is None else self.sched.inputs_at(float(ti))
-            sample = _outputs.Sample(self.model, float(ti), x[i], thd, u, n2)
-            cols[i] = _outputs.evaluate_groups(self.model, sample, self.groups)
-        return np.hstack([y, cols])
-
-
 def _environment(prop: Propagator, orbit: KeplerOrbit):
     """The spacecraft's environment and actuator loads (flexfmu.loads.registry), compiled and set on
     ``prop``; None without any."""
@@ -530,3 +472,110 @@ def _load_schedule(model: SystemModel, loads, u: Inputs):
 def _rhs_cost(core: native.Core, x: np.ndarray) -> float:
     """Wall time [s] of one compiled right-hand side here (the stiffness estimate's unit)."""
     return core.rhs_seconds(0.0, x, Inputs.zero(core.model), 1e-3, 1e-6)
+
+
+# --------------------------------------------------------------------------- the Python twin
+def start_state(model: SystemModel, orbit, t0: float = 0.0) -> np.ndarray:
+    """The spacecraft's initial state at ``t0`` [s] after any velocity jump there: the state
+    :meth:`Propagator.advance` / :meth:`PythonPropagator.advance` expect at t0 (``orbit``: any
+    object with ``state_scalar(t)``, e.g. the rates an FMU holds)."""
+    return PythonPropagator(model).jump(t0, initial_state(model, orbit))
+
+
+class PythonPropagator:
+    """:class:`Propagator`'s interface over the reference equations, for where the compiled
+    core is not available (an FMU without its library): scipy's DOP853 over
+    :func:`flexfmu.dynamics.eom.derivative`, restarted at every deployment breakpoint, with
+    the velocity jumps of the "simulate" convention, the step size carried from one
+    :meth:`advance` to the next (``step``).  The same results as :class:`Propagator` to the
+    tolerance.  No environment loads and no tumble limit (they need the core).  Units: SI."""
+
+    def __init__(self, model: SystemModel, rtol: float = 1e-9, atol: float = 1e-12, *,
+                 orbit: Optional[KeplerOrbit] = None):
+        self.rtol, atol = _tolerances(rtol, atol)
+        self.model, self.orbit = model, orbit
+        self.atol = absolute_tolerances(model, atol)
+        self.size = model.layout.size
+        self.breakpoints = deployment_breakpoints(model, math.inf)
+        self.step = 0.0                     # the step size the next call tries first [s] (0: selected)
+        self._rates = None                  # (t0, torque rate, Q rate) of set_input_rates
+
+    @staticmethod
+    def _eps(t: float) -> float:
+        """Half-width [s] of a breakpoint: 1e-9 max(1, |t|) (simulate's)."""
+        return 1e-9 * max(1.0, abs(t))
+
+    def reset_step(self) -> None:
+        self.step = 0.0
+
+    def set_input_rates(self, t0: float, torque_rate=None, Q_rate=None) -> None:
+        """As :meth:`Propagator.set_input_rates`: the held inputs plus rate x (t - t0); both None: held."""
+        if torque_rate is None and Q_rate is None:
+            self._rates = None
+            return
+        n = self.model.layout.n
+        self._rates = (_scalar("t0", t0), _f64("torque_rate", np.zeros(3) if torque_rate is None else torque_rate, 3),
+                       _f64("Q_rate", np.zeros(n) if Q_rate is None else Q_rate, n))
+
+    def jump(self, t: float, x: np.ndarray) -> np.ndarray:
+        """``x`` after the velocity jump at a breakpoint within 1e-9 max(1, |t|) of t [s] (a copy otherwise)."""
+        x = np.array(_f64("x", x, self.size))
+        for tb, jumps in self.breakpoints:
+            if jumps and abs(tb - t) <= self._eps(tb):
+                e = self._eps(tb)
+                x = velocity_jump(self.model, tb, x, lengths_at(self.model, tb - e), lengths_at(self.model, tb + e))
+        return x
+
+    def _rhs(self, inputs: Inputs, theta_dot, n2, counter: list):
+        model, rates, orbit = self.model, self._rates, self.orbit
+
+        def rhs(t, y):
+            counter[0] += 1
+            u = inputs
+            if rates is not None:           # a linear load: the inputs move along its slope
+                u = Inputs(u.torque + rates[1] * (t - rates[0]), u.Q + rates[2] * (t - rates[0]), u.wheel)
+            if theta_dot is None:
+                _, thd, _, _, nn = orbit.state_scalar(t)
+                return derivative(model, t, y, u, thd, nn)[0]
+            return derivative(model, t, y, u, theta_dot, n2)[0]
+        return rhs
+
+    def advance(self, x: np.ndarray, t: float, t_end: float, inputs: Optional[Inputs] = None,
+                theta_dot: Optional[float] = None, n2: Optional[float] = None, *,
+                end_jump: bool = True) -> AdvanceResult:
+        """As :meth:`Propagator.advance` without samples: (t, x) to t_end [s], the inputs held,
+        ``theta_dot`` [rad/s] and ``n2`` [1/s^2] held (both) or from ``orbit`` (neither); status
+        "ok" or "failed" (``t``, ``x`` where the solver stopped, ``message`` why)."""
+        from scipy.integrate import solve_ivp          # heavy: only where the core is missing
+
+        t, t_end = _scalar("t", t), _scalar("t_end", t_end)
+        if not t_end >= t:
+            raise ValueError(f"PythonPropagator.advance: t_end = {t_end!r} s is before t = {t!r} s")
+        if (theta_dot is None) != (n2 is None):
+            raise ValueError("PythonPropagator.advance: give both theta_dot and n2 (held), or neither (from the orbit)")
+        if theta_dot is None and self.orbit is None:
+            raise ValueError("PythonPropagator.advance: no theta_dot/n2 and no orbit (give orbit=)")
+        x = np.array(_f64("x", x, self.size))
+        counter, steps, jumps = [0], 0, 0
+        rhs = self._rhs(inputs if inputs is not None else Inputs.zero(self.model), theta_dot, n2, counter)
+        inner = [(tb, j) for tb, j in self.breakpoints if t + self._eps(t) < tb < t_end - self._eps(t_end)]
+        edges = [t] + [tb for tb, _ in inner] + [t_end]
+        status, message, t_out = "ok", "ok", t_end
+        for a, b in zip(edges[:-1], edges[1:]):
+            if a != t and any(j for tb, j in inner if tb == a):
+                x, jumps = self.jump(a, x), jumps + 1
+            first = min(self.step, b - a) if self.step > 0 else None
+            sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=self.rtol, atol=self.atol, first_step=first)
+            steps += max(sol.t.size - 1, 0)
+            if sol.t.size > 2:              # the last step is cut at b: keep the one before as well
+                self.step = float(max(sol.t[-1] - sol.t[-2], sol.t[-2] - sol.t[-3]))
+            if sol.status < 0 or not np.all(np.isfinite(sol.y[:, -1])):
+                t_out = float(sol.t[-1]) if sol.t.size else a
+                why = sol.message if sol.status < 0 else "the state is not finite"
+                status, message = "failed", f"integration failed at t = {t_out:.9g} s: {why}"
+                break
+            x = sol.y[:, -1].copy()
+        if status == "ok" and end_jump and any(j and abs(tb - t_end) <= self._eps(t_end) for tb, j in self.breakpoints):
+            x, jumps = self.jump(t_end, x), jumps + 1
+        stats = AdvanceStats(counter[0], steps, 0, 0, 0, jumps, self.step)
+        return AdvanceResult(status, message, t_out, x, np.zeros((0, 0)), np.zeros((0, self.size)), stats)

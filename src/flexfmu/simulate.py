@@ -25,20 +25,23 @@ import time as _time
 import warnings as _warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Callable, Optional, Sequence
 
 import numpy as np
 
 from . import native
 from .config.model import Spacecraft
-from .dynamics.attitude import dcm_to_quat, euler_rate_matrix, euler_to_dcm
-from .dynamics.deployment import breakpoints
+from .dynamics import outputs as _outputs
 from .dynamics.eig import generalized_eigh
-from .dynamics.eom import Inputs, derivative, lengths_at
+from .dynamics.eom import Inputs, derivative, evaluate, lengths_at, stiffness_damping
 from .dynamics.invariants import velocity_jump
 from .dynamics.outputs import evaluate_outputs, output_specs
 from .dynamics.structure import SystemModel, build
+from .loads import schedule
+from .native.textout import csv_rows
 from .orbit import KeplerOrbit
+from .propagate import (MIN_RTOL, Propagator, _environment, _load_schedule, _rhs_cost, absolute_tolerances,
+                        deployment_breakpoints, initial_state)
 
 #: scipy's solver classes by name (imported only when the Python driver runs: the C path
 #: never needs scipy.integrate, whose import is a third of a short run's process wall)
@@ -49,7 +52,6 @@ EXPLICIT = {"RK23": (1.73, 3), "RK45": (1.0, 6), "DOP853": (5.96, 12)}
 MAX_STOP_TIME = 1e9            # s (31.7 years): beyond, a typo rather than a study
 MIN_STOP_TIME = 1e-6           # s
 MAX_SAMPLES = 10_000_000       # rows: ~ 4 GB of outputs for pmc
-MIN_RTOL = 100 * np.finfo(float).eps   # scipy's floor: below it the solvers clamp silently
 STATUS_NAMES = {0: "completed", 1: "tumbled", -1: "failed", -2: "interrupted"}
 
 
@@ -179,24 +181,6 @@ def sample_times(stop_time: float, interval: float) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- model helpers
-def initial_state(model: SystemModel, orbit: KeplerOrbit) -> np.ndarray:
-    """State vector at t = 0 from the spacecraft's initial libration (Euler
-    angles and their rates relative to O), modal and wheel initial values."""
-    sc = model.spacecraft
-    ini = sc.initial
-    lay = model.layout
-    C_OB = euler_to_dcm(ini.pitch, ini.roll, ini.yaw)
-    x = np.zeros(lay.size)
-    x[lay.quaternion] = dcm_to_quat(C_OB)
-    theta_dot = orbit.state_scalar(0.0)[1]
-    w_BO = euler_rate_matrix(ini.roll, ini.yaw) @ np.array([ini.pitch_rate, ini.roll_rate, ini.yaw_rate])
-    x[lay.omega] = w_BO + theta_dot * C_OB[0, :]
-    x[lay.p] = model.p0
-    x[lay.p_dot] = model.pdot0
-    x[lay.wheels] = [w.speed for w in sc.wheels]
-    return x
-
-
 def start_run(model: SystemModel, orbit: KeplerOrbit, x0, stop_time: float, dt: float, notes: list,
               warn: Optional[Callable[[str], None]]):
     """What both drivers (Python here, C in flexfmu.propagate) begin with: the initial
@@ -219,70 +203,10 @@ def start_run(model: SystemModel, orbit: KeplerOrbit, x0, stop_time: float, dt: 
     return x, sample_times(stop_time, dt), warnings_, note
 
 
-OMEGA_REF = 1e-3     # rad/s: the rate scale of the attitude (its rates' tolerance is atol x OMEGA_REF)
-RESOLUTION = 1e-3    # the floor of a coordinate's tolerance, x atol [m or rad]: 1e-15 at the default atol
-
-
-def absolute_tolerances(model: SystemModel, atol: float = 1e-12) -> np.ndarray:
-    """Per-component absolute tolerances, each scaled with its coordinate's physical size
-    (docs/model.md "Integration"): ``atol`` [rad] on the quaternion, and every other
-    component's bound carries the same energy as the attitude rate's,
-    eps^2 = J_mean (atol OMEGA_REF)^2, in the mass and stiffness of the initial state:
-
-        omega_a: eps / sqrt(J_aa) [rad/s];  p_k: eps / sqrt(K_kk) [m or rad], at least
-        atol x RESOLUTION;  p_dot_k: p_k omega_k (= eps / sqrt(M_kk) above the floor), with
-        omega_k = sqrt(K_kk / M_kk) (OMEGA_REF for a coordinate without stiffness);
-        wheel speeds: eps / sqrt(J_w).
-
-    So a bending coordinate (tip metres) of a light, stiff member gets a tight bound and
-    one of a heavy, soft member a loose one, instead of one figure for all of them."""
-    from .dynamics.eom import kinematics, mass_terms, stiffness_damping
-
-    lay = model.layout
-    n = lay.n
-    a = np.full(lay.size, float(atol))
-    lengths = lengths_at(model, 0.0) if model.deploying else None
-    p0 = model.p0 if model.p0 is not None else np.zeros(n)
-    mt = mass_terms(model, kinematics(model, 0.0, p0, np.zeros(n), lengths))
-    J_aa = np.clip(np.diag(mt.J), 1e-300, None)
-    eps = float(atol) * OMEGA_REF * math.sqrt(float(J_aa.mean()))
-    a[lay.omega] = eps / np.sqrt(J_aa)
-    if n:
-        M_kk = np.clip(np.diag(mt.M_pp), 1e-300, None)
-        K, _ = stiffness_damping(model, lengths[0] if lengths is not None else None)
-        w_k = np.sqrt(np.clip(np.diag(K), 0.0, None) / M_kk)
-        w_k = np.where(w_k > 0.0, w_k, OMEGA_REF)
-        # a stiff coordinate's bound eps / sqrt(K_kk) falls below the round-off of its quasi-static
-        # value (a 3 kHz mode: 2e-17 m), where no step passes the error test: floored at RESOLUTION,
-        # and its rate's bound is that of an oscillation of that size, p_k x omega_k
-        a[lay.p] = np.maximum(eps / np.sqrt(M_kk) / w_k, float(atol) * RESOLUTION)
-        a[lay.p_dot] = a[lay.p] * w_k
-    if lay.n_wheels:
-        a[lay.wheels] = eps / np.sqrt(np.clip(np.asarray(model.wheel_J, float), 1e-300, None))
-    return a
-
-
-def deployment_breakpoints(model: SystemModel, stop_time: float) -> list[tuple[float, bool]]:
-    """(time, jumps) breakpoints in [0, stop_time): ``jumps`` when the velocity is discontinuous."""
-    out: dict[float, bool] = {}
-    for dm in model.deploying:
-        pr = dm.profile
-        if pr is None:
-            continue
-        bps = breakpoints(pr.start, pr.duration, pr.from_length, pr.to_length, pr.acceleration)
-        for i, tb in enumerate(bps):
-            if 0.0 <= tb < stop_time:
-                jump = pr.acceleration is None          # constant velocity: jumps at start and end
-                out[tb] = out.get(tb, False) or jump
-    return sorted(out.items())
-
-
 def _modes(model: SystemModel, orbit: KeplerOrbit, t: float, x: np.ndarray):
     """(w2 [rad^2/s^2], V, M) of K v = w^2 M v at time ``t`` [s], M the elastic mass with the
     attitude free (M_pp - M_wp^T J^-1 M_wp); None for a rigid model or a mass matrix
     that is not positive definite (no estimate rather than a wrong one)."""
-    from .dynamics.eom import evaluate, stiffness_damping
-
     if model.layout.n == 0:
         return None
     _, thd, _, _, n2 = orbit.state_scalar(t)
@@ -438,8 +362,6 @@ class CsvWriter:
         for ``repr``)."""
         if len(t) == 0:
             return
-        from .native.textout import csv_rows
-
         table = np.column_stack([np.asarray(t, float), np.asarray(y, float).reshape(len(t), -1)])
         self._f.write(csv_rows(table))
         self._f.flush()                           # one write per chunk: no half rows on a crash
@@ -521,7 +443,7 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
     ``stop_time`` (a shorter last interval).
 
     ``engine``: ``"c"`` integrates in the compiled core
-    (:func:`flexfmu.propagate.simulate_native`: DOP853 in C, one call per
+    (:func:`simulate_native`: DOP853 in C, one call per
     chunk of 1/50 of the run), ``"python"`` steps scipy's solver over the
     reference equations; ``"auto"`` (default) takes C for DOP853 when the core
     is available (:func:`flexfmu.native.available`), else Python.  ``loads``
@@ -544,9 +466,6 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
         raise ValueError(f"engine must be 'auto', 'c' or 'python', got {engine!r}")
     sched = _schedule(model, loads, inputs)
     if use_core(method, engine):
-        # imported here: propagate builds on this module's checks and result type
-        from .propagate import simulate_native
-
         return simulate_native(model, orbit, stop_time, output_interval=output_interval, rtol=rtol, atol=atol,
                                inputs=inputs, x0=x0, progress=progress, sink=sink, should_stop=should_stop,
                                warn=warn, loads=sched.loads if sched is not None else ())
@@ -641,6 +560,170 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
                             _time.perf_counter() - wall0, counter[0], warnings_, t_reached, t_out.size)
 
 
+# --------------------------------------------------------------------------- the whole run in C
+CHUNKS = 50                 # chunks per simulate_native run: progress and Ctrl-C granularity
+TUMBLE_STATUS = 1           # SimulationResult.status of a run ended by the tumble limit
+
+
+def chunk_edges(breakpoints: Sequence[float], stop_time: float, chunks: int = CHUNKS) -> list[float]:
+    """The ends [s] of the C calls of :func:`simulate_native`: the breakpoints in (0,
+    stop_time) and 0, stop_time, each interval between them cut into pieces of at most
+    stop_time / chunks.  The same edges as the segments of :func:`simulate`
+    (its ``_segments``; a test keeps them equal), where scipy's solver restarts, so that a
+    restarted run takes the same steps."""
+    piece = stop_time / float(chunks)
+    edges = sorted({0.0, stop_time, *[b for b in breakpoints if 0.0 <= b < stop_time]})
+    fine = [edges[0]]
+    for a, b in zip(edges[:-1], edges[1:]):
+        k = max(1, int(np.ceil((b - a) / piece - 1e-9)))
+        fine += [a + (b - a) * (i + 1) / k for i in range(k - 1)] + [b]
+    return fine
+
+
+def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
+                    output_interval: Optional[float] = None, rtol: float = 1e-9, atol: float = 1e-12,
+                    inputs: Optional[Inputs] = None, x0: Optional[np.ndarray] = None,
+                    progress: Optional[Callable[[float], None]] = None,
+                    sink: Optional[Callable[[np.ndarray, np.ndarray], None]] = None,
+                    should_stop: Optional[Callable[[], bool]] = None,
+                    warn: Optional[Callable[[str], None]] = None,
+                    tumble_limit: Optional[float] = None, chunks: int = CHUNKS,
+                    restart: bool = True, convention: str = "simulate", loads=(), hook=None) -> SimulationResult:
+    """:func:`simulate` (method DOP853) with the integration in C (:class:`flexfmu.propagate.Propagator`).
+
+    Integrates from 0 to ``stop_time`` [s] in ``chunks`` C calls; samples every output on
+    :func:`sample_times` (every ``output_interval`` [s], default
+    stop_time / 500, and ``stop_time``); the state at t = 0 (``x0`` or the spacecraft's
+    initial state) gets the velocity jump of a deployment starting at 0, as in simulate.
+    After each chunk: ``progress(fraction)``, ``sink(t, y)`` with the chunk's samples,
+    ``should_stop()`` polled (True ends the run as interrupted, status -2, as does
+    Ctrl-C); ``warn(text)`` with each warning.  ``tumble_limit`` [rad] on pitch and roll
+    ends the run at the crossing with status 1 (None: no limit).  ``restart`` True selects a
+    new initial step at every chunk, as simulate restarts scipy's solver at every segment:
+    both then take the same steps and agree to round-off, far below the tolerance; False
+    carries the step size over (a few steps fewer, results equal to the tolerance).
+    ``convention`` at the deployment breakpoints: see :class:`Propagator`.
+    ``loads`` (:class:`flexfmu.loads.Load`) are added to ``inputs``: the chunks also end at
+    every load break (a table's times, a step, a pulse's ends), so each load is affine on a
+    chunk: each C call holds its value at the chunk's start, plus its slope times the time
+    since (:meth:`Propagator.set_input_rates`, only when a load is piecewise linear); a
+    sample at a break time is taken after the break, as in simulate.
+    ``hook`` (a sampled controller, :func:`flexfmu.closed_loop.simulate_controlled`): an object
+    with ``instants(stop_time)`` [s] and ``torque(t, x, prop)`` [N.m]; the C calls then end at its
+    instants and the load breaks only (not ``chunks``), the step size carries over (as an FMU's
+    doStep), each call adds ``torque`` at its start to the inputs, a sample at an instant is taken
+    after it, and a ValueError of ``torque`` ends the run as failed (status -1, its message).
+    Raises ValueError on bad times or tolerances, before any work."""
+    stop_time, dt = check_times(stop_time, output_interval)
+    _, rtol, notes = check_solver("DOP853", rtol, atol, resolve=False)
+    if not (isinstance(chunks, int) and chunks >= 1):
+        raise ValueError(f"chunks must be an integer >= 1, got {chunks!r}")
+    u = inputs if inputs is not None else Inputs.zero(model)
+    sched = _load_schedule(model, loads, u)
+    x, t_out, warnings_, note = start_run(model, orbit, x0, stop_time, dt, notes, warn)
+    prop = Propagator(model, rtol, atol, orbit=orbit, tumble_limit=tumble_limit, convention=convention)
+    hint = stiffness_warning(model, orbit, stop_time, "DOP853", atol, x, rhs_cost=_rhs_cost(prop.core, x))
+    if hint:
+        note(hint)
+    Y = np.empty((t_out.size, prop.n_outputs))
+    X = np.empty((t_out.size, prop.size))
+    extra = _Extra(model, orbit, u, sched)           # output groups added from outside (flexfmu.dynamics.outputs)
+    load_breaks = set(sched.breaks(stop_time)) if sched is not None else set()
+    env = _environment(prop, orbit)                  # [[environment]] / [[actuators]] of the spacecraft
+    if env is not None:
+        load_breaks |= set(env.environment.breaks(stop_time))
+    if hook is None:
+        edges = chunk_edges([b for b, _ in prop.breakpoints] + sorted(load_breaks), stop_time, chunks)
+    else:                                            # a sampled controller: its instants, no restarts
+        instants = {t for t in hook.instants(stop_time) if 0.0 < t < stop_time}
+        edges = sorted({0.0, *instants, *[b for b in load_breaks if 0.0 < b < stop_time], stop_time})
+        load_breaks = load_breaks | instants        # a sample there is taken after it, as at a load break
+        restart = False
+    status, message, t_reached, done, n_rhs, failures = 0, "completed", 0.0, 0, 0, 0
+    wall0 = _time.perf_counter()
+    try:
+        x = prop.jump(0.0, x)
+        for i, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
+            if should_stop is not None and should_stop():
+                status, message = -2, f"interrupted at t = {t_reached:.6g} s"
+                break
+            last = i == len(edges) - 2
+            if restart:
+                prop.reset_step()
+            # a sample at a load break belongs to the next chunk: after the break, as in simulate
+            k1 = int(np.searchsorted(t_out, b, side="left" if b in load_breaks and not last else "right"))
+            if sched is not None and not sched.piecewise_constant:
+                prop.set_input_rates(a, *sched.rates_on(a, b))
+            if env is not None:                      # schedules (thrusters) are constant on a chunk
+                env.set_inputs(env.environment.inputs_at(a))
+            held = u if sched is None else sched.inputs_on(a, b)
+            if hook is not None:
+                try:
+                    tau = hook.torque(a, x, prop)
+                except ValueError as e:              # a non-finite measurement: data, not a crash
+                    status, message = -1, f"control law failed at t = {a:.6g} s: {e}"
+                    break
+                held = Inputs(np.asarray(held.torque, float) + tau, held.Q, held.wheel)
+            r = prop.advance(x, a, b, held, sample_times=t_out[done:k1],
+                             out=Y[done:k1], states_out=X[done:k1],
+                             end_jump=not last)           # simulate keeps the state before a jump at stop_time
+            n_rhs += r.stats.nfev + r.stats.output_evals
+            failures += r.stats.rhs_failures
+            if sink is not None and r.samples.shape[0]:
+                ts = t_out[done:done + r.samples.shape[0]]
+                sink(ts, extra.rows(ts, r.samples, r.states))
+            done += r.samples.shape[0]
+            t_reached = r.t
+            x = r.x
+            if progress is not None:
+                progress(min(t_reached / stop_time, 1.0))
+            if r.status == "tumbled":
+                status, message = TUMBLE_STATUS, r.message
+                break
+            if r.status != "ok":
+                status, message = -1, r.message
+                break
+    except KeyboardInterrupt as e:               # between two chunks (a C call is not interrupted)
+        if not is_interrupt(e):
+            raise
+        status, message = -2, f"interrupted at t = {t_reached:.6g} s"
+    if failures:
+        note(f"the mass matrix was singular in {failures} right-hand sides (those steps were rejected)")
+    if done < t_out.size:
+        note(f"{t_out.size - done} of {t_out.size} planned samples not computed: the run ended at "
+             f"t = {t_reached:.6g} s" + (f", the last sample is at t = {t_out[done - 1]:.6g} s" if done else ""))
+    if status == 0 and warnings_:
+        message = f"completed with {len(warnings_)} warning{'s' if len(warnings_) > 1 else ''}"
+    wall = _time.perf_counter() - wall0
+    return SimulationResult(t_out[:done].copy(), extra.rows(t_out[:done], Y[:done], X[:done]), prop.names + extra.names,
+                            prop.units + extra.units, X[:done], status, message, wall, n_rhs, warnings_, t_reached,
+                            t_out.size)
+
+
+class _Extra:
+    """The output groups added by :func:`flexfmu.dynamics.outputs.register_group`, evaluated in
+    Python from the sampled states after the core's outputs (nothing to do without them)."""
+
+    def __init__(self, model: SystemModel, orbit: KeplerOrbit, u: Inputs, sched):
+        self.model, self.orbit, self.u, self.sched = model, orbit, u, sched
+        self.groups = _outputs.extra_groups()
+        specs = [s for g in self.groups for s in g.specs(model)]
+        self.names = [s.name for s in specs]
+        self.units = [s.unit for s in specs]
+
+    def rows(self, t: np.ndarray, y: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """``y`` (the core's outputs at times t) with the added groups' columns appended."""
+        if not self.groups:
+            return y
+        cols = np.empty((t.size, len(self.names)))
+        for i, ti in enumerate(t):
+            _, thd, _, _, n2 = self.orbit.state_scalar(float(ti))
+            u = self.u if self.sched is None else self.sched.inputs_at(float(ti))
+            sample = _outputs.Sample(self.model, float(ti), x[i], thd, u, n2)
+            cols[i] = _outputs.evaluate_groups(self.model, sample, self.groups)
+        return np.hstack([y, cols])
+
+
 def use_core(method: str, engine: str = "auto") -> bool:
     """Whether simulate runs in the compiled core: DOP853 only (the C integrator);
     ``engine="c"`` insists (ValueError naming why it cannot), ``"python"`` declines."""
@@ -660,8 +743,6 @@ def _schedule(model: SystemModel, loads, inputs: Optional[Inputs]):
     """The :class:`flexfmu.loads.Schedule` of ``loads`` over ``inputs``, None without loads."""
     if not loads:
         return None
-    from .loads import schedule
-
     return schedule(model, loads, inputs)
 
 

@@ -19,7 +19,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2ModelExchange
 
-from flexfmu.cosim.units import _log_callbacks
+from flexfmu.cosim.participants import _log_callbacks
 from flexfmu.fmi import shim
 
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)

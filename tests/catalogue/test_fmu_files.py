@@ -23,8 +23,8 @@ from pathlib import Path
 import pytest
 
 from flexfmu.cli import main
-from flexfmu.cosim.units import FMUUnit, UnitError
-from flexfmu.fmi.commands import validation_problems
+from flexfmu.cosim.participants import FMUUnit, UnitError
+from flexfmu.fmi.fmufile import validation_problems
 
 LIB = "binaries/linux64/FlexfmuOrbit.so"
 ON_LINUX64 = sys.platform.startswith("linux") and os.uname().machine == "x86_64"
@@ -210,7 +210,7 @@ BUILDER = textwrap.dedent("""
     import os, sys, time
     from pathlib import Path
     from flexfmu.fmi import build
-    from flexfmu.fmi.commands import validation_problems
+    from flexfmu.fmi.fmufile import validation_problems
 
     out, barrier, kind, n = Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3], int(sys.argv[4])
     (barrier / str(os.getpid())).touch()           # all four start together, after their imports

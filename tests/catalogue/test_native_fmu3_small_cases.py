@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmi_native"))
 
 from native_fmu3_helpers import DISCARD, ERROR, Factory3  # noqa: E402
 
-from flexfmu.cosim.units import _log_callbacks  # noqa: E402
+from flexfmu.cosim.participants import _log_callbacks  # noqa: E402
 
 
 @pytest.fixture(scope="module")

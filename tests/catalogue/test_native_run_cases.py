@@ -21,7 +21,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Slave
 
 from flexfmu.cli import main
-from flexfmu.config.errors import ConfigError
+from flexfmu.problems import ConfigError
 
 ROOT = Path(__file__).resolve().parents[2]
 B1 = ROOT / "scenarios" / "B1-sfu-deploy-in-plane.toml"

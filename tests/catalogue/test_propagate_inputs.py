@@ -101,7 +101,7 @@ def _bare(model, **kw):
 
 
 def _native(model, orbit, stop, **kw):
-    from flexfmu.propagate import simulate_native
+    from flexfmu.simulate import simulate_native
 
     return simulate_native(model, orbit, stop, **kw)
 

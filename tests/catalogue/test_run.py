@@ -281,7 +281,7 @@ def test_results_are_streamed_while_the_run_goes(fmu_dir, tmp_path):
 
 
 def test_a_crash_mid_run_keeps_the_rows_so_far(fmu_dir, tmp_path, monkeypatch):
-    from flexfmu.cosim.units import FMUUnit
+    from flexfmu.cosim.participants import FMUUnit
 
     original = FMUUnit.do_step
 

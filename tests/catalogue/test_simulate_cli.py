@@ -24,7 +24,8 @@ from io import StringIO
 import numpy as np
 import pytest
 
-from flexfmu.cli import Progress, main
+from flexfmu.cli import main
+from flexfmu.progress import Progress
 
 STIFF = "B2.EI_z=67752600000000"          # pmc's B2 (a radiator) 1e9 times stiffer: 3.18 kHz
 SFU10 = ["simulate", "sfu", "--stop-time", "10", "--no-plots"]      # the plots: tests/plots

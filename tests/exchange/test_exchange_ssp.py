@@ -12,9 +12,9 @@ from lxml import etree
 from exchange_helpers import SCENARIOS, controller_start
 from flexfmu.cli import main
 from flexfmu.cosim.run import run
-from flexfmu.exchange.ssp_export import PARAMETER_SET, export_ssp
-from flexfmu.exchange.ssp_run import run_ssp
-from flexfmu.exchange.ssp_schema import NS, SchemaInvalid, check, errors
+from flexfmu.ssp.export import PARAMETER_SET, export_ssp
+from flexfmu.ssp.run import run_ssp
+from flexfmu.ssp.schema import NS, SchemaInvalid, check, errors
 
 X1 = SCENARIOS / "X1-sfu-deploy-eccentric-orbit.toml"
 X3 = SCENARIOS / "X3-sfu-deploy-with-control.toml"
@@ -128,7 +128,7 @@ def test_round_trip_with_override_and_cli(tmp_path, fmu_dir, capsys):
 
 
 def test_osp_style_ssp_applies_units_and_transformations(osp_style_ssp, tmp_path, ssp_fmus):
-    from flexfmu.exchange.ssp_import import open_ssp
+    from flexfmu.ssp.reader import open_ssp
 
     kp = controller_start(ssp_fmus, "kp_x")
     with open_ssp(osp_style_ssp) as system:
@@ -221,7 +221,7 @@ ADAPTIVE = "[experiment.adaptive]\nrtol = 1e-5\natol = 1e-9\nmin_ticks = 2\nmax_
 @pytest.mark.parametrize("adaptive,rate", [("", 2), (ADAPTIVE, 1)], ids=["multirate", "adaptive"])
 def test_master_settings_survive_the_round_trip(tmp_path, fmu_dir, adaptive, rate):
     from flexfmu.cosim.scenario import load_scenario, scenario_to_dict
-    from flexfmu.exchange.ssp_import import open_ssp
+    from flexfmu.ssp.reader import open_ssp
 
     toml = tmp_path / "m.toml"
     toml.write_text(MASTER.replace("#ADAPTIVE", adaptive).replace("RATE", str(rate)))

@@ -9,7 +9,7 @@ import zipfile
 import pytest
 
 from exchange_helpers import DATA, controller_start, write_ssp
-from flexfmu.exchange.ssp_import import SspError, open_ssp
+from flexfmu.ssp.reader import SspError, open_ssp
 
 SYS_END = "    </ssd:Connections>\n"
 CONN_PITCH = '<ssd:Connection startElement="sc" startConnector="pitch" endElement="ctrl" endConnector="pitch">'

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from exchange_helpers import SCENARIOS
-from flexfmu.exchange.ssp_export import export_ssp
-from flexfmu.exchange.ssp_run import run_ssp
+from flexfmu.ssp.export import export_ssp
+from flexfmu.ssp.run import run_ssp
 
 SCRIPT = Path(__file__).parent / "ssp_cross_run.py"
 T = 60.0

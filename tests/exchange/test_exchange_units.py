@@ -5,8 +5,8 @@ import math
 import pytest
 
 from flexfmu.cosim import PythonUnit, Variable
-from flexfmu.exchange.ssp_run import TransformedInputs
-from flexfmu.exchange.ssp_units import UnitDef, UnitMismatch, compose, conversion
+from flexfmu.ssp.run import TransformedInputs
+from flexfmu.ssp.units import UnitDef, UnitMismatch, compose, conversion
 
 RAD = UnitDef("rad", (0, 0, 0, 0, 0, 0, 0, 1))
 DEG = UnitDef("deg", (0, 0, 0, 0, 0, 0, 0, 1), math.pi / 180)

@@ -4,7 +4,7 @@ from __future__ import annotations
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from flexfmu.cosim.units import _log_callbacks
+from flexfmu.cosim.participants import _log_callbacks
 
 
 def make_callbacks(messages: list):

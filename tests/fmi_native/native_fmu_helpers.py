@@ -9,7 +9,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2EventInfo
 
 from flexfmu.config import load_spacecraft
-from flexfmu.cosim.units import _log_callbacks
+from flexfmu.cosim.participants import _log_callbacks
 from flexfmu.dynamics.structure import build
 from flexfmu.simulate import simulate
 

@@ -199,7 +199,7 @@ def test_a_wrong_guid_is_refused_at_instantiate(native_extracted):
     pmc_guid = native_extracted["pmc"][0].guid
     import ctypes
 
-    from flexfmu.cosim.units import _log_callbacks
+    from flexfmu.cosim.participants import _log_callbacks
     from fmpy.fmi2 import FMU2Slave, fmi2CoSimulation
 
     messages = []

@@ -13,7 +13,7 @@ import pytest
 from fmpy import read_model_description
 
 from flexfmu.cli import main
-from flexfmu.fmi.commands import pythonfmu_host_environment
+from flexfmu.fmi.hostenv import pythonfmu_host_environment
 from flexfmu.native import build as core_build
 
 HOST = Path(__file__).with_name("fmu_c_host.c")

@@ -18,7 +18,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 from flexfmu.config import builtin_path
-from flexfmu.cosim.units import _log_callbacks
+from flexfmu.cosim.participants import _log_callbacks
 from flexfmu.orbit import KeplerOrbit
 
 ROOT = Path(__file__).resolve().parents[2]

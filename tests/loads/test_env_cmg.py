@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from flexfmu import native
-from flexfmu.config.errors import ConfigError
+from flexfmu.problems import ConfigError
 from flexfmu.dynamics.attitude import quat_to_dcm
 from flexfmu.loads import registry
 from flexfmu.loads.cmg import ControlMomentGyro, momentum_B

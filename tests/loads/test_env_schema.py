@@ -15,7 +15,7 @@ import pytest
 from flexfmu.config.model import Member, Modes
 from flexfmu.loads import registry
 
-from envload_cases import U, built, plate_along_y, spacecraft
+from envload_cases import U, aligned_state, built, plate_along_y, spacecraft
 
 BEAM = Member("B1", "Bc", "beam", 6.0, U(1.0), position=(0.5, 0.0, 0.0), axis=(1, 0, 0), normal=(0, 0, 1),
               EI_y=U(2000.0), EI_z=U(2500.0), modes=Modes(y=1, z=1))
@@ -34,13 +34,15 @@ CASES = {
     "magnetic": ("environment", dict(dipole=(0.1, 0.0, 0.0)),
                  dict(dipole=(0.0, 0.1, 0.0), name="m", field=3e-5, radius=6.0e6, axis=(0.0, 1.0, 0.0)), {}),
     "thermal": ("environment", dict(member="B1", curvature=1e-4),
-                dict(member="P", name="t", curvature=2e-4, sun=(0.0, 1.0, 0.0), eclipse=False, shadow_radius=1e6),
-                {k: (dict(curvature=None, **TUBE), v) for k, v in dict(
+                dict(member="P", name="t", curvature=2e-4, sun=(0.0, 1.0, 0.0), eclipse=False, shadow_radius=1e6,
+                     lag=10.0),
+                {**{k: (dict(curvature=None, **TUBE), v) for k, v in dict(
                     absorptivity=0.6, radius=0.02, thickness=2e-4, conductivity=30.0, emissivity=0.2, temperature=310.0,
-                    expansion=2e-6, solar_flux=1300.0).items()}),
+                    expansion=2e-6, solar_flux=1300.0).items()},
+                 "initial_curvature": (dict(lag=10.0), (1e-5, 0.0, 0.0))}),
     "thruster": ("actuators", dict(thrust=1.0, position=(0.0, 1.0, 0.0), direction=(0.0, 0.0, 1.0)),
                  dict(thrust=2.0, name="j", member="B1", position=(0.0, 0.5, 0.0), direction=(0.0, 1.0, 0.0),
-                      throttle=0.5, on=((1.0, 2.0),)), {}),
+                      throttle=0.5, on=((1.0, 2.0),), delta_v=True), {}),
     "cmg": ("actuators", dict(rotor_inertia=0.1, speed=100.0, rate=0.1),
             dict(rotor_inertia=0.2, speed=200.0, name="g", gimbal_axis=(0.0, 1.0, 0.0), spin_axis=(0.0, 1.0, 0.0),
                  gimbal_angle=0.3, rate=0.2, on=((1.0, 2.0),)), {"member": None}),
@@ -52,8 +54,11 @@ def _fingerprint(table: str, spec):
     model, _ = built(sc)
     env = registry.resolve(model)
     iv, dv = env.packed(lambda k: list(registry.kinds()).index(k))
+    # the loads' auxiliary states (a thermal lag, a thruster's delta-v): their names and initial values
+    aux = (tuple(a.name for a in model.layout.aux_states),
+           tuple(env.aux_initial(aligned_state(model), sc.orbit.to_orbit()).tolist()))
     return (env.input_names, tuple(iv.tolist()), tuple(dv.tolist()),
-            tuple(tuple(env.inputs_at(t).tolist()) for t in (0.0, 0.5, 1.5, 3.0)))
+            tuple(tuple(env.inputs_at(t).tolist()) for t in (0.0, 0.5, 1.5, 3.0)), aux)
 
 
 @pytest.mark.parametrize("kind", list(CASES))

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from flexfmu import native
-from flexfmu.config.errors import ConfigError
+from flexfmu.problems import ConfigError
 from flexfmu.config.model import Member, Modes
 from flexfmu.loads import registry
 from flexfmu.loads.thermal import STEFAN_BOLTZMANN, ThermalBending

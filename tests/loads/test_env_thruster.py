@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from flexfmu import native
-from flexfmu.config.errors import ConfigError
+from flexfmu.problems import ConfigError
 from flexfmu.config.model import Modes
 from flexfmu.dynamics import eom
 from flexfmu.loads import registry

@@ -32,7 +32,7 @@ EVAL = textwrap.dedent("""
     from flexfmu.config import load_spacecraft
     from flexfmu.dynamics.eom import Inputs
     from flexfmu.dynamics.structure import build
-    from flexfmu.simulate import initial_state
+    from flexfmu.propagate import initial_state
     sys.path.insert(0, sys.argv[2])
     from native_cases import tree
 

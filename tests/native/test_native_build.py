@@ -29,7 +29,7 @@ PROBE = textwrap.dedent("""
     from flexfmu.config import load_spacecraft
     from flexfmu.dynamics.eom import Inputs, evaluate
     from flexfmu.dynamics.structure import build
-    from flexfmu.simulate import initial_state
+    from flexfmu.propagate import initial_state
     sc = load_spacecraft("sfu")
     model = build(sc)
     x = initial_state(model, sc.orbit.to_orbit())

@@ -32,8 +32,8 @@ from flexfmu.dynamics.eom import Inputs, derivative, lengths_at
 from flexfmu.dynamics.invariants import velocity_jump
 from flexfmu.dynamics.structure import build
 from flexfmu.orbit import KeplerOrbit
-from flexfmu.propagate import CHUNKS, Propagator, chunk_edges, simulate_native
-from flexfmu.simulate import _segments, deployment_breakpoints, sample_times, simulate
+from flexfmu.propagate import Propagator, deployment_breakpoints
+from flexfmu.simulate import CHUNKS, _segments, chunk_edges, sample_times, simulate, simulate_native
 
 from native_cases import core_available  # noqa: F401
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
-from ..config.errors import ConfigError
+from ..problems import ConfigError
 
 RECORD = "member.json"
 FINAL = ("completed", "tumbled", "stopped", "failed", "invalid")     # a resumed batch does not rerun these

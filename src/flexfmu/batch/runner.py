@@ -34,7 +34,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Optional
 
-from ..config.errors import ConfigError, Problem
+from ..problems import ConfigError, Problem
 from .member import FAILED, VERDICTS, MemberTask, is_complete, problems_text, read_record, record_invalid, \
     refresh_metrics, run_member, write_json
 from .spec import BatchSpec, _q

@@ -5,7 +5,7 @@
 
 The file format is documented in ``docs/spacecraft-toml.md``.
 """
-from .errors import Collector, ConfigError, Problem
+from ..problems import Collector, ConfigError, Problem
 from .loader import (
     DEFAULT_ORBIT_PERIOD,
     builtin_names,

@@ -4,7 +4,7 @@ This is the one module that reads description files.  The schema is
 documented in ``docs/spacecraft-toml.md``.  Every problem found - unknown
 keys, wrong types, missing values and the validation errors of the
 dataclasses in :mod:`flexfmu.config.model` - is collected and raised as ONE
-:class:`~flexfmu.config.errors.ConfigError` whose problems carry the file
+:class:`~flexfmu.problems.ConfigError` whose problems carry the file
 name and the full key path, e.g. ``members[1] (B2).deploy.from``.
 
 Overrides (the command line's ``--set NAME=VALUE``) are applied to the raw
@@ -27,6 +27,7 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 from ..orbit import R_EARTH
+from .control import control_from_mapping
 from .model import (
     CENTRAL,
     CentralBeam,
@@ -758,11 +759,9 @@ def _env_loads(ctx: _Ctx, top: "_Table", table: str) -> list:
 
 
 def _control(ctx: _Ctx, top: "_Table"):
-    """The [control] table as a flexfmu.control.ControlSpec (problems under 'control'); None without it."""
+    """The [control] table as a flexfmu.config.control.ControlSpec (problems under 'control'); None without it."""
     if not top.has("control"):
         return None
-    from ..control import control_from_mapping   # here: flexfmu.control imports the dynamics
-
     try:
         return control_from_mapping(top.data["control"], "control")
     except ConfigError as e:

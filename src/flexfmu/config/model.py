@@ -9,7 +9,7 @@ Units are SI throughout (m, kg, s, rad, N m^2).  Frames:
   parent's frame; ``position`` is its root in the parent's frame.
 
 Each dataclass validates itself in ``__post_init__`` and raises one
-:class:`~flexfmu.config.errors.ConfigError` listing every problem with the
+:class:`~flexfmu.problems.ConfigError` listing every problem with the
 field it concerns; :mod:`flexfmu.config.loader` prefixes file and key path.
 """
 from __future__ import annotations
@@ -19,10 +19,12 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 from ..orbit import MU_EARTH, R_EARTH
-from .errors import Collector, ConfigError
+from . import members as member_kinds
+from ..problems import Collector, ConfigError
+from .control import ControlSpec
 
 CENTRAL = "Bc"
-MEMBER_TYPES = ("rigid", "beam", "plate")
+MEMBER_TYPES = member_kinds.names()          # the built-in kinds; member_kinds.register adds others
 JOINT_TYPES = ("fixed", "hinge", "slider")
 ORIENTATIONS = ("in-plane", "out-of-plane")
 
@@ -272,6 +274,8 @@ class Joint:
 class Member:
     """A member B_i (parent ``Bc``) or B_ij (parent another member).
 
+    ``type`` names its kind in :mod:`flexfmu.config.members` (rigid, beam, plate or a
+    registered one), which decides its coordinates and cross-section keys.
     ``length`` is the full length [m] (for a deploying member the whole
     material; the part not deployed is stowed inside the parent at
     ``stowage`` [m] (parent frame; None: at the root ``position``) and runs
@@ -312,6 +316,20 @@ class Member:
     shape_functions: str = "analytic"
     stowage: Optional[tuple[float, float, float]] = None
 
+    def _rigid_unused_problems(self, c: Collector) -> None:
+        """A member without elastic coordinates would ignore its stiffness, damping, rigid_below
+        and shape_functions: each one given is refused (nothing accepted and ignored)."""
+        why = f"applies to flexible members only (a {self.type} member has no elastic coordinates)"
+        for d in member_kinds.DIRECTIONS:
+            if getattr(self, d.stiffness) is not None:
+                c.add(d.stiffness, why)
+        if _finite(self.damping_ratio) and self.damping_ratio != 0:
+            c.add("damping_ratio", why)
+        if _finite(self.rigid_below) and self.rigid_below > 0:
+            c.add("rigid_below", f"{why}: it is rigid at every length")
+        if self.shape_functions == "fe":
+            c.add("shape_functions", why)
+
     def __post_init__(self):
         c = Collector(self)
         c.check(self.shape_functions in ("analytic", "fe"), "shape_functions",
@@ -322,7 +340,8 @@ class Member:
         c.check(isinstance(self.name, str) and self.name.replace("_", "").isalnum(), "name",
                 f"must be a non-empty identifier, got {self.name!r}")
         c.check(self.name != CENTRAL, "name", f"{CENTRAL!r} is reserved for the central body")
-        c.check(self.type in MEMBER_TYPES, "type", f"must be one of {MEMBER_TYPES}, got {self.type!r}")
+        kind = member_kinds.get(self.type)       # every type-dependent rule is the kind's (config/members.py)
+        c.check(kind is not None, "type", f"must be one of {member_kinds.names()}, got {self.type!r}")
         _positive(c, "length", self.length)
         _positive(c, "width", self.width, allow_zero=True)
         _positive(c, "thickness", self.thickness, allow_zero=True)
@@ -334,29 +353,28 @@ class Member:
             n = [x / math.hypot(*self.normal) for x in self.normal]
             c.check(abs(sum(p * q for p, q in zip(a, n))) < 1e-9, "normal",
                     f"must be perpendicular to axis {self.axis}, got {self.normal}")
-        flexible = self.type in ("beam", "plate")
-        if self.type == "rigid" and self.modes.total:
-            c.add("modes", "a rigid member has no modes")
-        for key, ncount, prop in (("EI_y", self.modes.y, self.EI_y), ("EI_z", self.modes.z, self.EI_z),
-                                  ("GJ", self.modes.torsion, self.GJ), ("EA", self.modes.axial, self.EA)):
+        flexible = kind is not None and kind.elastic
+        if kind is not None:
+            self._kind_mode_problems(c, kind)
+        for key, ncount, prop in ((d.stiffness, getattr(self.modes, d.modes), getattr(self, d.stiffness))
+                                  for d in member_kinds.DIRECTIONS):
             if ncount and prop is None:
                 c.add(key, f"is needed for {ncount} mode(s) in that direction")
             if prop is not None and ncount and min(prop.values) <= 0:
                 c.add(key, f"must be > 0 for a flexible direction, got {prop.values}")
-        if self.modes.torsion and not (self.type == "plate" and _finite(self.width) and self.width > 0) and not (
+        # a width gives the twist inertia of a kind that twists and spreads its mass across it (a plate)
+        width_twists = kind is not None and "torsion" in kind.directions and "width" in kind.section_keys
+        if self.modes.torsion and not (width_twists and _finite(self.width) and self.width > 0) and not (
                 self.polar_inertia_per_length is not None and max(self.polar_inertia_per_length.values) > 0):
             c.add("modes.torsion", "torsion needs a plate width > 0 or a polar_inertia_per_length > 0 "
                   "(else the twist has no inertia)")
-        if self.type == "beam" and _finite(self.width) and self.width > 0:
-            c.add("width", f"= {self.width!r} m applies to plates only and to rigid members (a beam's "
-                  "cross-section has no width; use polar_inertia_per_length for a beam's rotary inertia)")
-        if self.type != "rigid" and _finite(self.thickness) and self.thickness > 0:
-            c.add("thickness", f"= {self.thickness!r} m applies to rigid members only (a {self.type} is thin: "
-                  "its cross-section inertia is polar_inertia_per_length or a plate's width)")
-        if self.type == "rigid" and self.polar_inertia_per_length is not None and (
-                (_finite(self.width) and self.width > 0) or (_finite(self.thickness) and self.thickness > 0)):
-            c.add("polar_inertia_per_length", "give a rigid member's cross-section either as width/thickness "
-                  "or as polar_inertia_per_length, not both")
+        if kind is not None:
+            for key in member_kinds.SECTION_KEYS:
+                if key not in kind.section_keys and member_kinds.section_given(self, key):
+                    c.add(key, kind.refusal(key, getattr(self, key)))
+            kind.checks(c, self)
+            if self.deploy is not None and not kind.deployable:
+                c.add("deploy", f"a {self.type} member cannot deploy (a deploying member is a uniform line)")
         if flexible and self.modes.total and max(self.mass_per_length.values) <= 0:
             c.add("mass_per_length", f"a flexible member with {self.modes.total} mode(s) needs mass "
                   "(> 0; its modal mass matrix would be singular)")
@@ -373,9 +391,10 @@ class Member:
             c.add("rigid_below", f"must be finite, got {self.rigid_below!r}")
         if self.initial_modes and len(self.initial_modes) != self.modes.total:
             c.add("initial_modes", f"needs {self.modes.total} values (one per mode), got {len(self.initial_modes)}")
-        if self.type == "rigid":
+        if kind is not None and not kind.elastic:
             if isinstance(self.initial_tip, (tuple, list)) and any(t != 0 for t in self.initial_tip):
-                c.add("initial_tip", "a rigid member has no elastic deflection")
+                c.add("initial_tip", f"a {self.type} member has no elastic deflection")
+            self._rigid_unused_problems(c)
         else:
             l0, what = self.length, "length"
             if self.deploy is not None and _finite(self.deploy.from_length) and self.deploy.from_length > 0:
@@ -402,6 +421,16 @@ class Member:
             if self.modes.torsion or self.modes.axial:
                 c.add("deploy", "a deploying member may have bending modes only")
         c.raise_if_any()
+
+    def _kind_mode_problems(self, c: Collector, kind: "member_kinds.MemberKind") -> None:
+        """Modes only in the directions the member's kind has."""
+        absent = [d.modes for d in member_kinds.DIRECTIONS
+                  if getattr(self.modes, d.modes) and d.kind not in kind.directions]
+        if absent and not kind.elastic:
+            c.add("modes", f"a {self.type} member has no modes")
+        elif absent:
+            c.add("modes", f"a {self.type} member has no {', '.join(absent)} modes "
+                  f"(its directions: {', '.join(kind.directions)})")
 
     def _stowage_problems(self, c: Collector) -> float:
         """Check ``stowage`` (deploying members only, a finite 3-vector); return the
@@ -432,7 +461,7 @@ class Member:
 
     @property
     def flexible(self) -> bool:
-        return self.type != "rigid" and self.modes.total > 0
+        return member_kinds.kind_of(self).elastic and self.modes.total > 0
 
     def initial_length(self) -> float:
         """Length at t = 0 [m]: ``deploy.from`` for a member with a profile
@@ -780,15 +809,14 @@ class Spacecraft:
     loads: tuple = ()
     environment: tuple = ()     # [[environment]]: flexfmu.loads.registry ENVIRONMENT descriptions (srp, drag, ...)
     actuators: tuple = ()       # [[actuators]]: flexfmu.loads.registry ACTUATORS descriptions (thruster)
-    control: Optional[object] = None   # [control]: flexfmu.control.ControlSpec, the law of flexfmu simulate
+    control: Optional[object] = None   # [control]: flexfmu.config.control.ControlSpec, the law of flexfmu simulate
 
     def __post_init__(self):
         c = Collector(self)
         from ..loads.table import Load      # here: flexfmu.loads imports the dynamics, which import this module
-        from ..control import ControlSpec   # here too: flexfmu.control imports the dynamics
 
         c.check(self.control is None or isinstance(self.control, ControlSpec), "control",
-                f"must be a flexfmu.control.ControlSpec or None, got {type(self.control).__name__}")
+                f"must be a flexfmu.config.control.ControlSpec or None, got {type(self.control).__name__}")
 
         object.__setattr__(self, "loads", tuple(self.loads))
         for i, ld in enumerate(self.loads):

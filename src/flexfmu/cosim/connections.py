@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Iterable, Mapping
 
-from .units import Unit
+from .participants import Unit
 
 
 class ConnectionError_(ValueError):
@@ -80,8 +80,9 @@ def validate(units: Mapping[str, Unit], connections: Iterable[Connection]) -> li
     return problems
 
 
-def _feedthrough(unit: Unit) -> dict[str, list[str]]:
-    """output -> inputs it depends on directly (declared; unknown = all inputs)."""
+def feedthrough(unit: Unit) -> dict[str, list[str]]:
+    """output -> inputs it depends on directly (declared; unknown = all inputs).  Declared
+    dependencies on anything else (states, parameters) are no feedthrough."""
     ins = unit.inputs()
     out = {}
     for name in unit.outputs():
@@ -95,7 +96,7 @@ def algebraic_loops(units: Mapping[str, Unit], connections: Iterable[Connection]
     ``instance.variable``): a true algebraic loop, not a mere feedback path."""
     graph: dict[str, list[str]] = {}
     for name, u in units.items():
-        for o, ins in _feedthrough(u).items():
+        for o, ins in feedthrough(u).items():
             for i in ins:
                 graph.setdefault(f"{name}.{i}", []).append(f"{name}.{o}")
     for c in connections:
@@ -153,6 +154,6 @@ def gauss_seidel_order(units: Mapping[str, Unit], connections: Iterable[Connecti
     comps = _sccs(graph)            # Tarjan emits components in reverse topological order
     order: list[str] = []
     for comp in reversed(comps):
-        direct = {n: any(_feedthrough(units[n]).values()) for n in comp}
+        direct = {n: any(feedthrough(units[n]).values()) for n in comp}
         order += sorted(comp, key=lambda n: (direct[n], names.index(n)))
     return order

@@ -1,4 +1,4 @@
-"""Co-simulation master algorithms over :class:`~flexfmu.cosim.units.Unit`.
+"""Co-simulation master algorithms over :class:`~flexfmu.cosim.participants.Unit`.
 
 Shape of scipy's ``OdeSolver``: a :class:`Master` is created, ``initialize()``d,
 then ``step()``ped while ``status == "running"``; ``run()`` does the loop.
@@ -13,7 +13,14 @@ then ``step()``ped while ``status == "running"``; ``run()`` does the loop.
   its upstream units just produced; :class:`Jacobi` steps all units on the
   values of the previous exchange.
 * Inputs may be extrapolated (order 0, 1 or 2) from the history of the source
-  output to the middle of the receiving unit's step.
+  output to the middle of the receiving unit's step (the history is kept only
+  when extrapolating).
+* Direct feedthrough is a declared dependency of an output on an input (unknown
+  dependencies count as all inputs); outputs that depend on states only are not.
+* Cost: what is read and written each step is planned once (one get per source
+  instance, one set per receiving unit, the same name tuples every step, so an
+  FMU unit reuses its value-reference arrays); stop conditions read the row just
+  recorded when it holds their ports.
 * Adaptive communication step (``adaptive=Adaptive(...)``): step doubling on
   the coupling signals, rejection and rollback through FMU state get/set,
   steps of a power-of-two number of ticks, cut short to land exactly on the
@@ -41,8 +48,9 @@ from typing import Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
-from .connections import Connection, ConnectionError_, Port, algebraic_loops, gauss_seidel_order, validate
-from .units import Unit, UnitError
+from .connections import (Connection, ConnectionError_, Port, algebraic_loops, feedthrough, gauss_seidel_order,
+                          validate)
+from .participants import Unit, UnitError
 
 STOP_VERDICTS = ("tumbled", "stopped")
 MAX_TICKS = 10 ** 8            # communication steps of one run: beyond, a run takes days (or never ends)
@@ -241,22 +249,54 @@ class Master:
         self.history: dict[Port, list] = {c.src: [] for c in self.connections}
         self.tick = 0
         self.unit_tick = {n: 0 for n in self.units}
-        self._has_feedthrough = {n: any(u.variables[o].depends_on is None or u.variables[o].depends_on
-                                        for o in u.outputs()) and bool(self.inputs_of[n])
+        # an output that depends on states only (ModelStructure) is no feedthrough: only
+        # dependencies on inputs (unknown = all inputs) make a unit need its inputs at a
+        # communication point before its outputs are read
+        self._has_feedthrough = {n: any(feedthrough(u).values()) and bool(self.inputs_of[n])
                                  for n, u in self.units.items()}
+        self._settle_units = [n for n in self.order if self._has_feedthrough[n]]
+        self._inputs_plan = {n: self._input_plan(n) for n in self.units}
+        self._history_plan = self._reads(list(self.history), lambda p: self.history[p])
         self.status = "created"
         self.message = ""
         self.stats = Stats(steps_per_unit={n: 0 for n in self.units})
         self.recording = Recording([str(p) for p in self.record_ports])
-        self._record_groups: dict[str, list[int]] = {}
-        for i, p in enumerate(self.record_ports):
-            self._record_groups.setdefault(p.instance, []).append(i)
+        self._record_plan = self._reads(self.record_ports, None)
+        self._stop_plan = self._reads([sc.port for sc in self.stop_conditions], None)
+        # the stop conditions read from the row recorded at the same communication point
+        # (nothing moves in between) when every port they watch is recorded
+        stop_ports = [sc.port for sc in self.stop_conditions]
+        self._stop_in_row = ([self.record_ports.index(p) for p in stop_ports]
+                             if all(p in self.record_ports for p in stop_ports) else None)
+        self._last_row: Optional[tuple[float, list]] = None     # (t, row) of the newest record
         self._next_h = adaptive.min_ticks if adaptive else 1
         self._tumbles: list[tuple[str, str]] = []      # (instance, reason) of FMU tumbles in this step
         self._interrupt_requested = False
         self._instantiated: list[str] = []             # units with an FMI instance, to terminate
         self._after_rejection = False
         self._t_done = self.start_time                 # the last communication point reached
+
+    # ------------------------------------------------------------------ plans (made once)
+    def _reads(self, ports: Sequence[Port], attach) -> list[tuple]:
+        """One read per instance of ``ports`` (instances in order of first appearance):
+        [(unit, variable names (tuple), indices into ``ports``, attach(port) of each)];
+        the same tuple of names each step lets an FMU unit reuse its value-reference arrays."""
+        groups: dict[str, list[int]] = {}
+        for i, p in enumerate(ports):
+            groups.setdefault(p.instance, []).append(i)
+        return [(self.units[inst], tuple(ports[i].variable for i in idx), idx,
+                 [attach(ports[i]) for i in idx] if attach else None)
+                for inst, idx in groups.items()]
+
+    def _input_plan(self, name: str) -> Optional[tuple]:
+        """How unit ``name``'s inputs are fed: (the unit, its input names (tuple) grouped by
+        source instance, the reads of those sources (:meth:`_reads`, with the source ports));
+        None without inputs."""
+        conns = self.inputs_of[name]
+        if not conns:
+            return None
+        reads = self._reads([c.src for c in conns], lambda p: p)
+        return self.units[name], tuple(conns[i].dst.variable for _, _, idx, _ in reads for i in idx), reads
 
     def _time_problems(self, base_step, start_time, stop_time) -> list[str]:
         out = []
@@ -317,7 +357,7 @@ class Master:
             for _ in range(max(2, len(self.units))):
                 changed = False
                 for n in self.order:
-                    changed |= self._pull_inputs(n, exact=True)
+                    changed |= self._pull_inputs(n, exact=True, changed=True)
                 if not changed:
                     break
             for n in self.order:
@@ -348,7 +388,7 @@ class Master:
             self._settle()
             self._t_done = self.t
             at_end = self.tick >= self.end_tick
-            if at_end or self._tumbles or self._record_due(self.tick):
+            if at_end or self._tumbles or self.record_every is None or self.tick % self.record_every == 0:
                 self._record()
             if self._check_stop():
                 return
@@ -422,13 +462,11 @@ class Master:
         else:
             self.status, self.message = "failed", str(e)
 
-    def _record_due(self, tick: int) -> bool:
-        return self.record_every is None or tick % self.record_every == 0
-
     def _exchange_step(self, tick: int, ticks: int) -> None:
         raise NotImplementedError
 
     def _due(self, name: str, tick: int) -> bool:
+        """Whether unit ``name`` steps at ``tick`` (for algorithms; the built-in ones inline it)."""
         return tick % self.rates[name] == 0
 
     def _span(self, name: str, tick: int, ticks: int) -> tuple[float, float, int]:
@@ -452,27 +490,32 @@ class Master:
         self.stats.steps_per_unit[name] += 1
 
     # ------------------------------------------------------------------ data exchange
-    def _pull_inputs(self, name: str, exact: bool = False, t_mid: Optional[float] = None) -> bool:
-        """Set a unit's inputs from its sources; returns whether any changed."""
-        conns = self.inputs_of[name]
-        if not conns:
+    def _pull_inputs(self, name: str, exact: bool = False, t_mid: Optional[float] = None,
+                     changed: bool = False) -> bool:
+        """Set a unit's inputs from its sources (extrapolated to ``t_mid`` unless ``exact``);
+        with ``changed``, returns whether any input changed (one more read, wanted only by
+        the fixed point of the initialization), else False."""
+        plan = self._inputs_plan[name]
+        if plan is None:
             return False
-        changed = False
-        by_src: dict[str, list[Connection]] = {}
-        for c in conns:
-            by_src.setdefault(c.src.instance, []).append(c)
-        names, values = [], []
-        for src, cs in by_src.items():
-            vals = self.units[src].get([c.src.variable for c in cs])
-            for c, v in zip(cs, vals):
-                if not exact and self.extrapolation and t_mid is not None:
-                    v = self._extrapolate(c.src, v, t_mid)
-                names.append(c.dst.variable)
-                values.append(v)
-        cur = self.units[name].get(names)
-        changed = any(a != b for a, b in zip(cur, values))
-        self.units[name].set(names, values)
-        return changed
+        unit, names, reads = plan
+        values = self._source_values(reads, None if exact or not self.extrapolation else t_mid)
+        moved = changed and any(a != b for a, b in zip(unit.get(names), values))
+        unit.set(names, values)
+        return moved
+
+    def _source_values(self, reads, t_mid: Optional[float]) -> list:
+        """The current outputs of an input plan's sources, one read per source instance,
+        extrapolated to ``t_mid`` [s] unless it is None."""
+        if t_mid is None and len(reads) == 1:
+            return reads[0][0].get(reads[0][1])
+        values: list = []
+        for src, names, _, ports in reads:
+            vals = src.get(names)
+            if t_mid is not None:
+                vals = [self._extrapolate(p, v, t_mid) for p, v in zip(ports, vals)]
+            values += vals
+        return values
 
     def _extrapolate(self, port: Port, current, t_mid: float):
         """Polynomial through the last samples of ``port`` (the exchange history
@@ -506,32 +549,28 @@ class Master:
         """At a communication point: give units with direct feedthrough their
         inputs at this time (so their outputs are consistent), then sample the
         coupling history."""
-        for n in self.order:
-            if self._has_feedthrough[n]:
-                self._pull_inputs(n, exact=True)
+        for n in self._settle_units:
+            self._pull_inputs(n, exact=True)
         self._sample_history()
 
     def _sample_history(self) -> None:
-        by_src: dict[str, list[Port]] = {}
-        for p in self.history:
-            by_src.setdefault(p.instance, []).append(p)
-        for src, ports in by_src.items():
-            vals = self.units[src].get([p.variable for p in ports])
-            for p, v in zip(ports, vals):
-                h = self.history[p]
-                if h and h[-1][0] == self.tick:
-                    h[-1] = (self.tick, v)
+        """Append the coupling outputs at this tick to ``history`` (the last 3 samples of
+        each); only extrapolation reads it, so without extrapolation nothing is read."""
+        if not self.extrapolation:
+            return
+        tick = self.tick
+        for src, names, _, hists in self._history_plan:
+            for h, v in zip(hists, src.get(names)):
+                if h and h[-1][0] == tick:
+                    h[-1] = (tick, v)
                 else:
-                    h.append((self.tick, v))
+                    h.append((tick, v))
                     del h[:-3]
 
     def _coupling_values(self) -> np.ndarray:
-        vals = []
-        by_src: dict[str, list[Port]] = {}
-        for p in self.history:
-            by_src.setdefault(p.instance, []).append(p)
-        for src, ports in by_src.items():
-            vals += [float(v) for v in self.units[src].get([p.variable for p in ports])]
+        vals: list = []
+        for src, names, _, _ in self._history_plan:
+            vals += [float(v) for v in src.get(names)]
         return np.array(vals)
 
     # ------------------------------------------------------------------ adaptivity
@@ -622,7 +661,8 @@ class Master:
         for n, s in saved.items():
             self.units[n].set_state(s)
             self.unit_tick[n] = self.tick
-        self.history = {p: list(h) for p, h in hist.items()}
+        for p, h in hist.items():           # in place: the history plan holds these lists
+            self.history[p][:] = h
         self._tumbles.clear()
 
     def _free(self, saved) -> None:
@@ -637,11 +677,15 @@ class Master:
         t = self.t
         if self.recording.t and self.recording.t[-1] == t:
             return
-        row = [0.0] * len(self.record_ports)
-        for inst, idx in self._record_groups.items():
-            vals = self.units[inst].get([self.record_ports[i].variable for i in idx])
-            for i, v in zip(idx, vals):
-                row[i] = v
+        plan = self._record_plan
+        if len(plan) == 1:                  # the ports of one instance, in their order
+            row = list(plan[0][0].get(plan[0][1]))
+        else:
+            row = [0.0] * len(self.record_ports)
+            for unit, names, idx, _ in plan:
+                for i, v in zip(idx, unit.get(names)):
+                    row[i] = v
+        self._last_row = (t, row)
         self.recording.append(t, row)
 
     def _record_safely(self) -> None:
@@ -656,8 +700,7 @@ class Master:
         if not (self.stop_conditions or self._tumbles):
             return False
         fired = []
-        for sc in self.stop_conditions:
-            v = self.units[sc.port.instance].get([sc.port.variable])[0]
+        for sc, v in zip(self.stop_conditions, self._stop_values()):
             if not math.isfinite(v):
                 self.status = "failed"
                 self.message = f"{sc.port} is not finite ({v!r}) at t = {self.t:.9g} s"
@@ -677,15 +720,30 @@ class Master:
         self.status, self.message = verdict, f"{verdict} at t = {self.t:.9g} s: {message}"
         return True
 
+    def _stop_values(self) -> list:
+        """The values of the stop conditions' ports now: from the row recorded at this time
+        when it holds them all, else one read per instance."""
+        last = self._last_row
+        if self._stop_in_row is not None and last is not None and last[0] == self.t:
+            row = last[1]
+            return [row[i] for i in self._stop_in_row]
+        values = [None] * len(self.stop_conditions)
+        for unit, names, idx, _ in self._stop_plan:
+            for i, v in zip(idx, unit.get(names)):
+                values[i] = v
+        return values
+
 
 class GaussSeidel(Master):
     """Units step in data-flow order; each takes its sources' newest outputs."""
 
     def _exchange_step(self, tick: int, ticks: int) -> None:
+        rates, plans = self.rates, self._inputs_plan
         for n in self.order:
-            if self._due(n, tick):
+            if tick % rates[n] == 0:
                 span = self._span(n, tick, ticks)
-                self._pull_inputs(n, t_mid=span[0] + 0.5 * span[1])
+                if plans[n] is not None:
+                    self._pull_inputs(n, t_mid=span[0] + 0.5 * span[1])
                 self._do_step(n, tick, ticks, span)
 
 
@@ -693,27 +751,18 @@ class Jacobi(Master):
     """All due units take the values of the previous exchange, then step."""
 
     def _exchange_step(self, tick: int, ticks: int) -> None:
-        due = [n for n in self.order if self._due(n, tick)]
+        due = [n for n in self.order if tick % self.rates[n] == 0]
         values = {}
         for n in due:
-            t0, h, _ = self._span(n, tick, ticks)
-            values[n] = self._gather(n, t0 + 0.5 * h)
-        for n in due:
-            names, vals = values[n]
-            if names:
-                self.units[n].set(names, vals)
+            plan = self._inputs_plan[n]
+            if plan is not None:
+                t0, h, _ = self._span(n, tick, ticks)
+                values[n] = self._source_values(plan[2], t0 + 0.5 * h if self.extrapolation else None)
+        for n, vals in values.items():
+            unit, names, _ = self._inputs_plan[n]
+            unit.set(names, vals)
         for n in due:
             self._do_step(n, tick, ticks)
-
-    def _gather(self, name: str, t_mid: float):
-        names, vals = [], []
-        for c in self.inputs_of[name]:
-            v = self.units[c.src.instance].get([c.src.variable])[0]
-            if self.extrapolation:
-                v = self._extrapolate(c.src, v, t_mid)
-            names.append(c.dst.variable)
-            vals.append(v)
-        return names, vals
 
 
 ALGORITHMS = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}

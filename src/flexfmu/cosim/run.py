@@ -48,12 +48,13 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from ..config.errors import ConfigError, Problem
+from ..problems import ConfigError, Problem
+from ..exchange.results import check_format, table_of_master, write as write_results
+from ..plots.run import plot_run
 from .connections import Connection, ConnectionError_, Port
 from .master import ALGORITHMS, MAX_TICKS, StopCondition
-from .plots import plot_run
-from .scenario import Scenario, annotate, load_scenario, with_overrides
-from .units import FMUUnit, UnitError
+from .scenario import Scenario, annotate, load_scenario, scenario_text, with_overrides
+from .participants import FMUUnit, UnitError
 
 BUILTIN_NON_SPACECRAFT = ("orbit", "controller")
 VERDICTS = ("completed", "tumbled", "stopped", "failed", "interrupted")
@@ -503,19 +504,12 @@ def run(scenario, overrides=None, *, stop_time: Optional[float] = None, out=None
     where FMUs are found and missing ones built (default: :func:`default_fmu_dir`).
     Bad input raises ConfigError naming file, key and override; a run that fails,
     tumbles or is interrupted returns its verdict.  ``results_format`` (with ``out``):
-    csv, parquet, mat or h5, as ``--format``; an ``.ssp`` file is imported and run
-    (:func:`flexfmu.exchange.ssp_run.run_ssp`; docs/exchange.md).  ``fmu_kind``: ``"native"``
+    csv, parquet, mat or h5, as ``--format`` (an ``.ssp`` file: :func:`flexfmu.run` or
+    :func:`flexfmu.ssp.run.run_ssp`; docs/exchange.md).  ``fmu_kind``: ``"native"``
     (compiled C, no Python at run time), ``"python"`` (pythonfmu) or None: native when a C
     compiler is present."""
     if results_format is not None:
-        from ..exchange.results import check_format
-
         check_format(results_format, "results_format")
-    if not isinstance(scenario, Scenario) and str(scenario).lower().endswith(".ssp"):
-        from ..exchange.ssp_run import run_ssp
-
-        return run_ssp(scenario, overrides, out_dir=out, progress=progress, stop_time=stop_time, plots=plots,
-                       overwrite=overwrite, results_format=results_format)
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     sc = with_overrides(sc, override_pairs(overrides))
     fmu_dir = default_fmu_dir() if fmus is None else Path(fmus)
@@ -791,15 +785,13 @@ def _finish(scenario: Scenario, master, out, T: float, period: Optional[float], 
     spath = out.record("summary.json")
     _write_json(spath, summary)
     if results_format:                 # --format: the recorded arrays with units and descriptions
-        from ..exchange.results import table_of_master, write as write_results
-
         write_results(table_of_master(master, {"source": scenario.name, "kind": "run", "verdict": verdict}),
                       out.path, results_format, declare=out.record)
     message = master.message
     if t.size and plots:
         try:
             plot_run(t, names, Y, out.path, scenario.name, period, declare=out.record, summary=summary,
-                     scenario=scenario)
+                     scenario=scenario, source=scenario_text(scenario))
             if summary.get("plot_notes"):          # what the plots could not show, said in the summary
                 _write_json(spath, summary)
         except KeyboardInterrupt:

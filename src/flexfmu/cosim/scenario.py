@@ -33,6 +33,7 @@ from typing import Optional
 
 from ..config.schema import (BadValue, Collector, ConfigError, Problem, Table, choice, did_you_mean,
                              dotted, integer, number, override_items, read_toml, string, table_keys)
+from ..config.toml_write import dumps
 from .master import ALGORITHMS, STOP_VERDICTS, Adaptive
 
 ALGORITHM_NAMES = tuple(ALGORITHMS)      # the master's algorithms, by their scenario names
@@ -303,6 +304,19 @@ def scenario_to_dict(sc: Scenario) -> dict:
     d["record"] = rec
     d["stop"] = [{"variable": s.variable, "limit": s.limit, "verdict": s.verdict} for s in sc.stop]
     return d
+
+
+def scenario_text(scenario: Scenario) -> tuple[str, str]:
+    """(heading, text) of the scenario file, with its overrides as notes, else its TOML form
+    (the source shown in report.html)."""
+    notes = "".join(f"# {k}: {v}\n" for k, v in getattr(scenario, "notes", ()) or ())
+    if scenario.file:
+        try:
+            return f"scenario ({Path(scenario.file).name})", Path(scenario.file).read_text(encoding="utf-8") + (
+                "\n# overrides:\n" + notes if notes else "")
+        except OSError:
+            pass
+    return "scenario", dumps(scenario_to_dict(scenario))
 
 
 # ---------------------------------------------------------------------------------------------

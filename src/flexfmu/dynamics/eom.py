@@ -282,7 +282,7 @@ def evaluate(model: SystemModel, t: float, x: np.ndarray, inputs: Inputs,
     n = lay.n
     p = x[7:7 + n]
     pd = x[7 + n:7 + 2 * n]
-    Om = x[7 + 2 * n:]
+    Om = x[lay.wheels]
     qn = q / np.sqrt(q @ q)
     q0, q1, q2, q3 = qn
     # rows 0 and 1 of C_OB: x_O (orbit normal) and y_O (local vertical) in B
@@ -343,7 +343,10 @@ def evaluate(model: SystemModel, t: float, x: np.ndarray, inputs: Inputs,
     xdot[7 + n:7 + 2 * n] = pdd
     if lay.n_wheels:
         tm = model.wheel_torque_mode
-        xdot[7 + 2 * n:] = np.where(tm, inputs.wheel / model.wheel_J - model.wheel_axes @ wdot, 0.0)
+        xdot[lay.wheels] = np.where(tm, inputs.wheel / model.wheel_J - model.wheel_axes @ wdot, 0.0)
+    # the loads' auxiliary states (flexfmu.loads, x[lay.aux]) are held here: their derivatives are
+    # the loads' (flexfmu.loads.registry.Environment.aux_derivative, added by the caller)
+    xdot[lay.aux] = 0.0
     # acceleration of O_c relative to the CM: sum m A = 0
     sum_ma = mt.S_p @ pdd + np.cross(wdot, M * mt.r_c) + A2
     A_c = -sum_ma / M

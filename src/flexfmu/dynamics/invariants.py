@@ -26,7 +26,7 @@ class Invariants(NamedTuple):
 
 def _split(model: SystemModel, x):
     n = model.layout.n
-    return x[0:4], x[4:7], x[7:7 + n], x[7 + n:7 + 2 * n], x[7 + 2 * n:]
+    return x[0:4], x[4:7], x[7:7 + n], x[7 + n:7 + 2 * n], x[model.layout.wheels]
 
 
 class _Motion(NamedTuple):

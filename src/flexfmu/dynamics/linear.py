@@ -21,11 +21,13 @@ from pathlib import Path
 from typing import Optional
 
 import numpy as np
+from scipy.linalg import expm
 from scipy.optimize import root
 
-from .attitude import dcm_to_quat, euler_rate_matrix, euler_rate_matrix_dot, euler_to_dcm
+from .attitude import dcm_to_euler, dcm_to_quat, euler_rate_matrix, euler_rate_matrix_dot, euler_to_dcm, quat_to_dcm
 from .eom import Inputs, evaluate, lengths_at
 from .structure import SystemModel
+from ..orbit import HeldRates
 
 
 @dataclass
@@ -247,3 +249,53 @@ def linearize(model: SystemModel, orbit, t: float = 0.0, xe: Optional[np.ndarray
     names = state_names(model)
     return LinearModel(A, B, np.eye(A.shape[0]), np.zeros((A.shape[0], B.shape[1])), names,
                        input_names(model), list(names), xe, u)
+
+
+def euler_state(model: SystemModel, x: np.ndarray, theta_dot: float) -> np.ndarray:
+    """The Euler-angle state x_e of the full state ``x`` (the inverse of :meth:`EulerForm.to_state`;
+    ``theta_dot`` [rad/s] the orbital rate the body rates are relative to)."""
+    lay = model.layout
+    q = x[0:4] / np.sqrt(float(x[0:4] @ x[0:4]))
+    C = quat_to_dcm(q)
+    ang = np.array(dcm_to_euler(C))
+    w_BO = x[4:7] - theta_dot * C[0, :]
+    rates = np.linalg.solve(euler_rate_matrix(ang[1], ang[2]), w_BO)
+    return np.concatenate([ang, x[lay.p], rates, x[lay.p_dot], x[lay.wheels]])
+
+
+class HeldInputStepper:
+    """Exact steps of x_e' = A (x_e - x_op) + B (u - u_op) with the inputs u held over each
+    step (zero-order hold): x_e(t + dt) = x_op + Phi(dt) (x_e - x_op) + Gamma(dt) (u - u_op),
+    Phi and Gamma from one matrix exponential per step size dt [s] (cached).  ``lin`` a
+    :class:`LinearModel`, ``form`` the :class:`EulerForm` it was made with (its ``to_state``
+    maps back to the full state)."""
+
+    def __init__(self, lin: LinearModel, form: EulerForm):
+        self.lin, self.form = lin, form
+        self._cache: dict = {}
+
+    @classmethod
+    def about_equilibrium(cls, model: SystemModel, theta_dot: float, n2: float) -> "HeldInputStepper":
+        """The linear equations about the gravity-gradient equilibrium of ``model`` at the orbital
+        rate ``theta_dot`` [rad/s] and ``n2`` = mu / R^3 [1/s^2] held (a circular orbit)."""
+        return cls(linearize(model, HeldRates(theta_dot, n2)), EulerForm(model, theta_dot, 0.0, n2))
+
+    def _matrices(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        key = float(dt)
+        if key not in self._cache:
+            L = self.lin
+            n, m = L.A.shape[0], L.B.shape[1]
+            E = np.zeros((n + m, n + m))
+            E[:n, :n], E[:n, n:] = L.A * dt, L.B * dt
+            F = expm(E)
+            self._cache[key] = (F[:n, :n], F[:n, n:])
+        return self._cache[key]
+
+    def advance(self, x: np.ndarray, dt: float, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(full state, Euler-angle state) after dt [s] from the full state ``x`` with the inputs
+        ``u`` (the order of :func:`input_names`) held."""
+        L = self.lin
+        Phi, Gam = self._matrices(dt)
+        xe = euler_state(self.form.model, x, self.form.thd)
+        xe = L.x_op + Phi @ (xe - L.x_op) + Gam @ (np.asarray(u, float) - L.u_op)
+        return self.form.to_state(xe), xe

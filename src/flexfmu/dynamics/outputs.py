@@ -12,7 +12,7 @@ group's values in the order of its specs.  The built-in groups (:data:`CORE_GROU
 are also computed by the compiled core, in the same order (``native/c/flexcore.c``,
 ``fc_outputs``); :func:`register_group` adds a group from outside flexfmu (a user's
 module, a test).  Such an added group is evaluated here, in Python, after the core:
-:func:`flexfmu.simulate.simulate` and :func:`flexfmu.propagate.simulate_native` append
+:func:`flexfmu.simulate.simulate` and :func:`flexfmu.simulate.simulate_native` append
 its columns; FMUs carry only the core groups (:func:`core_output_specs`).
 """
 from __future__ import annotations
@@ -198,6 +198,12 @@ def _momentum(s: Sample) -> list:
     return [*inv.H_B, float(np.linalg.norm(inv.H_B)), inv.T, inv.U_el, inv.U_gg, inv.T + inv.U_el + inv.U_gg]
 
 
+def _aux_specs(model):
+    """The loads' auxiliary states (a thermal lag's curvature, a thruster's delta-v): none for a model
+    without such loads."""
+    return [OutputSpec(a.name, a.unit, a.description) for a in model.layout.aux_states]
+
+
 #: the built-in groups, in output order (the compiled core's order too)
 CORE_GROUPS: tuple[OutputGroup, ...] = (
     OutputGroup("attitude", _attitude_specs, False, _attitude),
@@ -209,6 +215,7 @@ CORE_GROUPS: tuple[OutputGroup, ...] = (
     OutputGroup("probes", _probe_specs, True, _probes),
     OutputGroup("wheels", _wheel_specs, False, lambda s: list(s.x[s.model.layout.wheels])),
     OutputGroup("momentum_energy", _momentum_specs, True, _momentum),
+    OutputGroup("aux", _aux_specs, False, lambda s: list(s.x[s.model.layout.aux])),
 )
 _EXTRA: list[OutputGroup] = []      # groups added by register_group, after the core ones
 

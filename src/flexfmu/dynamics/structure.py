@@ -28,6 +28,7 @@ from typing import Optional
 
 import numpy as np
 
+from ..config import members as member_kinds
 from ..config.model import CENTRAL, Member, Spacecraft
 from .attitude import rot_z
 from .eig import generalized_eigh
@@ -308,23 +309,9 @@ def _member_rotation(m: Member) -> np.ndarray:
 
 
 def _cross_section(m: Member):
-    """Lateral offsets (in member y, z) and weights of a member's cross-section points.
-    Across a width w (plates, rigid members) and a thickness t (rigid members) the 2-point
-    Gauss rule at +-w / (2 sqrt 3), +-t / (2 sqrt 3) integrates the uniform cross-section's
-    second moments exactly: sum y^2 = w^2/12, sum z^2 = t^2/12, sum y z = 0 (per kg)."""
-    w = m.width if m.type in ("plate", "rigid") else 0.0
-    t = m.thickness if m.type == "rigid" else 0.0
-    if w > 0 or t > 0:
-        ys = [-w / (2.0 * np.sqrt(3.0)), w / (2.0 * np.sqrt(3.0))] if w > 0 else [0.0]
-        zs = [-t / (2.0 * np.sqrt(3.0)), t / (2.0 * np.sqrt(3.0))] if t > 0 else [0.0]
-        offs = [np.array([0.0, y, z]) for y in ys for z in zs]
-        return offs, [1.0 / len(offs)] * len(offs)
-    mu = m.mass_per_length.mean()
-    if m.polar_inertia_per_length is not None and mu > 0:
-        r = np.sqrt(m.polar_inertia_per_length.mean() / mu)
-        offs = [np.array([0.0, r, 0.0]), np.array([0.0, -r, 0.0]), np.array([0.0, 0.0, r]), np.array([0.0, 0.0, -r])]
-        return offs, [0.25] * 4
-    return [np.zeros(3)], [1.0]
+    """Lateral offsets (in member y, z) and weights of a member's cross-section points:
+    its kind's (config/members.py, e.g. the box rule of a rigid member)."""
+    return member_kinds.kind_of(m).section(m)
 
 
 # --------------------------------------------------------------------------- build
@@ -343,17 +330,20 @@ def coordinates_of(sc: Spacecraft) -> list[Coordinate]:
             coords.append(Coordinate(f"{m.name}.hinge", m.name, "hinge"))
         elif m.joint.type == "slider":
             coords.append(Coordinate(f"{m.name}.slide", m.name, "slider"))
-        if m.type == "rigid":
-            continue
-        for kind, cnt, tag in (("bending_y", m.modes.y, "y"), ("bending_z", m.modes.z, "z"),
-                               ("torsion", m.modes.torsion, "t"), ("axial", m.modes.axial, "a")):
-            for r in range(1, cnt + 1):
-                coords.append(Coordinate(f"{m.name}.{tag}{r}", m.name, kind, r))
+        has = member_kinds.kind_of(m).directions          # none for a rigid kind
+        for d in member_kinds.DIRECTIONS:
+            if d.kind in has:
+                for r in range(1, getattr(m.modes, d.modes) + 1):
+                    coords.append(Coordinate(f"{m.name}.{d.tag}{r}", m.name, d.kind, r))
     return coords
 
 
+_AXIS = {d.kind: d.axis for d in member_kinds.DIRECTIONS}
+
+
 def _direction(kind: str, C: np.ndarray) -> np.ndarray:
-    return C[:, 1] if kind == "bending_y" else C[:, 2] if kind == "bending_z" else C[:, 0]
+    """The column of C (member -> B) a shape of direction ``kind`` moves along or about."""
+    return C[:, _AXIS[kind]]
 
 
 def _damping(K: np.ndarray, M: np.ndarray, zeta: float) -> np.ndarray:
@@ -377,7 +367,9 @@ def build(sc: Spacecraft) -> SystemModel:
 def _build_members(sc: Spacecraft) -> SystemModel:
     """build() of a central body with members (the component-mode method)."""
     coords = coordinates_of(sc)
-    layout = StateLayout(tuple(coords), tuple(w.name for w in sc.wheels))
+    from ..loads.registry import aux_states     # the loads' auxiliary states (thermal lag, thruster delta-v)
+
+    layout = StateLayout(tuple(coords), tuple(w.name for w in sc.wheels), aux_states(sc))
     n = layout.n
     stiff = sc.options.stiffening
     nq = sc.options.quadrature
@@ -503,15 +495,15 @@ def _build_members(sc: Spacecraft) -> SystemModel:
                            _own_mass(br, xg, wg, m.mass_per_length.mean() * length, n), m.initial_modes,
                            m.initial_tip, tips, m.name)
             continue
-        mu = m.mass_per_length(xg)
+        xs, ms = member_kinds.kind_of(m).stations(m, xg, wg, length)     # fractions, masses [kg]
         Mown = np.zeros((n, n))
-        for j in range(xg.size):
+        for j in range(xs.size):
             for off_l, wt in zip(offs, wts):
                 off = C @ off_l
-                Psi, Th, Ho = _branch_shapes(br, xg[j], off, n_u, stiff)
-                x0 = C @ (E1 * xg[j] * length) + off
+                Psi, Th, Ho = _branch_shapes(br, xs[j], off, n_u, stiff)
+                x0 = C @ (E1 * xs[j] * length) + off
                 Phi, H = _compose(frame, x0, Psi, Ho)
-                mj = mu[j] * length * wg[j] * wt
+                mj = ms[j] * wt
                 add_point(mj, frame.o0 + x0, Phi, H)
                 Mown += mj * Psi[:, :n].T @ Psi[:, :n]
         _member_stiffness(K, m, br, xg, wg, length)
@@ -582,7 +574,7 @@ def _check_finite(sc: Spacecraft, layout: StateLayout, **arrays) -> None:
     """ConfigError if an assembled array is not finite: every input is finite, so a
     property or length at the edge of double precision overflowed (e.g. EI / l^3
     with l = 1e-200 m).  Names the array and, for (n, n) matrices, the coordinates."""
-    from ..config.errors import ConfigError, Problem
+    from ..problems import ConfigError, Problem
 
     problems = []
     for what, a in arrays.items():
@@ -639,7 +631,7 @@ def _fe_shapes(m: Member) -> dict:
 
 
 def _member_stiffness(K, m: Member, br: _Branch, xg, wg, length):
-    props = {"bending_y": (m.EI_y, 3), "bending_z": (m.EI_z, 3), "torsion": (m.GJ, 1), "axial": (m.EA, 1)}
+    props = {d.kind: (getattr(m, d.stiffness), d.power) for d in member_kinds.DIRECTIONS}
     if m.shape_functions == "fe":
         # FE shapes have piecewise-linear curvature: integrate element by element
         edges = np.linspace(0.0, 1.0, 61)
@@ -873,7 +865,7 @@ def build_from_stage(sc: Spacecraft) -> SystemModel:
     """The system-mode model of a spacecraft with ``[system_modes]``: the
     stage's lumped-mass FE modes (flexfmu.fem.system), the first ``count``
     elastic ones, each scaled to a peak nodal translation of 1 m."""
-    from ..fem.stages import load_stage_model
+    from ..config.stages import load_stage_model      # the stage file reader (fem.stages is its old name)
     from ..fem.system import lumped_modes, point_set
 
     spec = sc.system_modes

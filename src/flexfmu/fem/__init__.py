@@ -19,7 +19,7 @@ Modules (one job each):
 import importlib
 
 #: public name -> submodule; imported on first use (PEP 562) so that importing
-#: flexfmu.fem.commands (the CLI's `modes` parser) does not import scipy.sparse
+#: the `flexfmu modes` parser (flexfmu.cli.modes) does not import scipy.sparse
 _EXPORTS = {
     "AssembledSystem": "assembly", "assemble": "assembly", "FEMError": "errors",
     "ModalResult": "modal", "classify_rigid": "modal", "modes": "modal", "modes_dense": "modal",

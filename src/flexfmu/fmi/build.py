@@ -97,9 +97,12 @@ def _native_files() -> tuple[str, ...]:
 # the parts of the flexfmu package an FMU carries (the kernels and the compiled core's binding and
 # sources, not the CLI, the FMI builder or the native FMU's C wrapper); the library is added by
 # _stage_library (it is built from these sources, which the fingerprint covers)
-EMBEDDED = ("__init__.py", "config", "data", "dynamics", "fem", "orbit.py", "simulate.py", "propagate.py",
+EMBEDDED = ("__init__.py", "config", "data", "dynamics", "fem", "orbit.py", "propagate.py",
+            "problems.py",         # Problem / ConfigError / Collector (every checking layer imports them)
             "control.py",          # the controller slave's laws (flexfmu.control)
-            "fmi/__init__.py", "fmi/slavebase.py") + _native_files()
+            "fmi/__init__.py", "fmi/slavebase.py",
+            "fmi/parameters.py", "fmi/model_equations.py",   # the spacecraft slave's tables and equations
+            ) + _native_files()
 # the load tables (issue 10, another increment), imported by config/loader.py once they exist
 EMBEDDED += ("loads",) if (PACKAGE_DIR / "loads").is_dir() else ()
 

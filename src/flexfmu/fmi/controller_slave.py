@@ -38,18 +38,17 @@ _FLEXFMU_NOTE = _bootstrap_flexfmu(_HERE)
 
 import numpy as np  # noqa: E402
 
-from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real  # noqa: E402
 from pythonfmu.enums import Fmi2Status  # noqa: E402
 
-from flexfmu.fmi.slavebase import SlaveChecks, pack_state, unpack_state  # noqa: E402
+from flexfmu.fmi.slavebase import Fmi2Slave  # noqa: E402
 
 from flexfmu.config import loads_spacecraft  # noqa: E402
-from flexfmu.control import REFS, Controller, LQRGain, LQRLaw, PDLaw, SampleClock, lqr_design, pd_defaults  # noqa: E402
+from flexfmu.config.control import REFS  # noqa: E402
+from flexfmu.control import Controller, LQRGain, LQRLaw, PDLaw, SampleClock, law_of, lqr_design, pd_defaults  # noqa: E402
 from flexfmu.dynamics.linear import state_names  # noqa: E402
 from flexfmu.dynamics.structure import build  # noqa: E402
 
-_STATE_KEYS = ("_t", "_t0", "_k", "_u_in", "_p", "_torque", "_initialized", "_error")
-_TUNABLE, _FIXED = Fmi2Variability.tunable, Fmi2Variability.fixed
+_TUNABLE, _FIXED = "tunable", "fixed"
 _LAWS = {"pd": 1, "lqr": 2}
 
 
@@ -67,7 +66,7 @@ def _unit(name: str, coord_units: dict) -> str | None:
 def _parameters(model, spec) -> tuple[dict, dict]:
     """(start values, {name: (type, unit, description, variability)}) of the parameters:
     control.py's defaults, or the spacecraft's ``[control]`` table ``spec`` (None: none)."""
-    pd, lqr = (spec.law(model) if spec is not None and spec.kind == k else None for k in ("pd", "lqr"))
+    pd, lqr = (law_of(spec, model) if spec is not None and spec.kind == k else None for k in ("pd", "lqr"))
     pd, lqr = pd or pd_defaults(model), lqr or LQRLaw()
     p = {"law": _LAWS[spec.kind] if spec is not None else 1}
     meta = {"law": ("Integer", None, "control law: 0 off, 1 PD, 2 LQR", _TUNABLE)}
@@ -92,21 +91,10 @@ def _parameters(model, spec) -> tuple[dict, dict]:
 class ControllerSlave(Fmi2Slave):
     """Sampled PD / LQR attitude controller with saturation, FMI 2.0 co-simulation."""
 
-    # shared with the other slaves (the pythonfmu binary needs `class X(Fmi2Slave):` literally)
-    _check_model_description = SlaveChecks._check_model_description
-    variable_table = SlaveChecks.variable_table
-    # FMI calling rules pythonfmu does not check (logged at fmi2Error, see slavebase)
-    _meta, _refuse, _type_problem = SlaveChecks._meta, SlaveChecks._refuse, SlaveChecks._type_problem
-    _set_problem, _checked_set, _checked_get = SlaveChecks._set_problem, SlaveChecks._checked_set, SlaveChecks._checked_get
-    get_real, get_integer, get_boolean, get_string = (SlaveChecks.get_real, SlaveChecks.get_integer,
-                                                      SlaveChecks.get_boolean, SlaveChecks.get_string)
-    set_real, set_integer, set_boolean, set_string = (SlaveChecks.set_real, SlaveChecks.set_integer,
-                                                      SlaveChecks.set_boolean, SlaveChecks.set_string)
-    _state_identity, _foreign_state = SlaveChecks._state_identity, SlaveChecks._foreign_state
-    _refuse_foreign_state = SlaveChecks._refuse_foreign_state
-
     author = "flexfmu"
     description = "Attitude controller (PD or LQR from the linear model, set points, saturation, sample period)"
+    _STATE_KEYS = ("_t", "_t0", "_k", "_u_in", "_p", "_torque", "_initialized", "_error")
+    _STATE_ERROR = "_error"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -131,32 +119,19 @@ class ControllerSlave(Fmi2Slave):
             ref = n.endswith("_ref")
             unit = "rad" if ref else _unit(n, coord_units)
             text = (f"set point of {n[:-4]}" if ref else f"measured {n} (connect the spacecraft output of that name)")
-            self._register(Real(n, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-                                description=text, getter=(lambda n=n: self._u_in[n]),
-                                setter=(lambda v, n=n: self._u_in.__setitem__(n, float(v)))),
-                           dict(type="Real", causality="input", variability="continuous", initial=None, start=0.0,
-                                unit=unit, description=text))
+            self._register_var(n, "Real", "input", "continuous", unit=unit, description=text, start=0.0,
+                               getter=lambda n=n: self._u_in[n],
+                               setter=lambda v, n=n: self._u_in.__setitem__(n, float(v)))
         for n, (typ, unit, text, var) in self._par_meta.items():
-            cls = Integer if typ == "Integer" else Real
-            self._register(cls(n, causality=Fmi2Causality.parameter, variability=var, initial=Fmi2Initial.exact,
-                               description=text, getter=(lambda n=n: self._p[n]),
-                               setter=(lambda v, n=n: self._set_par(n, v))),
-                           dict(type=typ, causality="parameter", variability=var.name, initial="exact",
-                                start=self._p[n], unit=unit, description=text))
+            self._register_var(n, typ, "parameter", var, unit=unit, description=text, start=self._p[n],
+                               getter=lambda n=n: self._p[n], setter=lambda v, n=n: self._set_par(n, v))
         for i, a in enumerate("xyz"):
-            text = f"control torque about body {a} (connect to the spacecraft's torque_ctrl_{a})"
-            self._register(Real(f"torque_{a}", causality=Fmi2Causality.output, variability=Fmi2Variability.discrete,
-                                initial=Fmi2Initial.calculated, description=text,
-                                getter=(lambda i=i: self._output(i))),
-                           dict(type="Real", causality="output", variability="discrete", initial="calculated",
-                                start=None, unit="N.m", description=text))
+            self._register_var(f"torque_{a}", "Real", "output", "discrete", unit="N.m",
+                               description=f"control torque about body {a} (connect to the spacecraft's torque_ctrl_{a})",
+                               getter=lambda i=i: self._output(i))
         self._check_model_description(_HERE, _FLEXFMU_NOTE)
 
     # ------------------------------------------------------------ variables
-    def _register(self, var, meta):
-        self.register_variable(var, nested=False)
-        self._variables.append(dict(meta, name=var.name, valueReference=var.value_reference))
-
     def initial_dependencies(self) -> dict:
         deps = list(self._u_in) + list(self._p)
         return {f"torque_{a}": deps for a in "xyz"}
@@ -165,7 +140,7 @@ class ControllerSlave(Fmi2Slave):
         return {f"torque_{a}": list(self._u_in) for a in "xyz"}
 
     def _set_par(self, name, value):
-        if self._initialized and self._par_meta[name][3] == Fmi2Variability.fixed:
+        if self._initialized and self._par_meta[name][3] == _FIXED:
             self.log(f"parameter {name} is fixed: the value set after initialization is ignored", Fmi2Status.warning)
             return
         self._p[name] = int(value) if self._par_meta[name][0] == "Integer" else float(value)
@@ -223,7 +198,7 @@ class ControllerSlave(Fmi2Slave):
         self._t0 = self._t = float(start_time)
 
     def exit_initialization_mode(self):
-        SlaveChecks._flush_notes(self)
+        self._flush_notes()
         self._error = ""
         try:
             for n, v in self._p.items():
@@ -257,42 +232,18 @@ class ControllerSlave(Fmi2Slave):
             self._t = float(current_time) + float(step_size)
             return True
         except Exception as e:  # noqa: BLE001 - the host must not crash
-            self.log(f"{self.instance_name}: doStep at t = {current_time!r} s failed: {e}", Fmi2Status.error)
-            return False
+            return self._fail(f"doStep at t = {current_time!r} s failed: {e}")
 
     # ------------------------------------------------------------- FMU state
     def _get_fmu_state(self):
-        st = {k: (dict(v) if isinstance(v, dict) else (list(v) if isinstance(v, list) else v))
-              for k, v in ((k, getattr(self, k)) for k in _STATE_KEYS)}
+        st = self._snapshot()
         g = self._gain
         st["_gain"] = None if g is None else [g.K.tolist(), g.x_op.tolist(), g.u_op.tolist(), g.rigid_only, g.note]
-        st.update(self._state_identity())
         return st
 
-    def _set_fmu_state(self, state):
-        if self._refuse_foreign_state(state):
-            return
-        try:
-            self._set_fmu_state_unsafe(state)
-        except Exception as e:  # noqa: BLE001 - never raised into pythonfmu
-            self._error = f"{self.instance_name}: invalid FMU state: {e}"
-            self.log(self._error, Fmi2Status.error)
-
     def _set_fmu_state_unsafe(self, state):
-        if "_invalid" in state:
-            raise ValueError(state["_invalid"])
-        for k in _STATE_KEYS:
-            v = state[k]
-            setattr(self, k, dict(v) if isinstance(v, dict) else (list(v) if isinstance(v, list) else v))
+        self._restore(state)
         g = state.get("_gain")
         self._gain = None if g is None else LQRGain(np.array(g[0]), np.array(g[1]), np.array(g[2]), *g[3:])
         if self._initialized:
             self._clock = SampleClock(self._p["sample_period"], self._t0)
-
-    @staticmethod
-    def _fmu_state_to_bytes(state) -> bytes:
-        return pack_state(state)
-
-    @staticmethod
-    def _fmu_state_from_bytes(state: bytes):
-        return unpack_state(state)          # {"_invalid": why} for bytes that are not a state (never raises)

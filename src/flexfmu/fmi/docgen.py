@@ -17,10 +17,25 @@ BEGIN = "<!-- BEGIN GENERATED VARIABLES -->"
 END = "<!-- END GENERATED VARIABLES -->"
 
 
+def variable_rows(md) -> list[tuple]:
+    """(name, causality, variability, type, start, unit, description) of each variable of
+    fmpy's ModelDescription ``md``, as text."""
+    rows = []
+    for v in md.modelVariables:
+        start = "" if v.start is None else str(v.start)
+        rows.append((v.name, v.causality, v.variability, v.type, start, v.unit or "", v.description or ""))
+    return rows
+
+
+def markdown_table(md) -> str:
+    """The variables of ``md`` as a Markdown table (docs/fmus.md, ``flexfmu inspect --markdown``)."""
+    head = "| name | causality | variability | type | start | unit | description |\n|---|---|---|---|---|---|---|\n"
+    return head + "".join("| " + " | ".join(f"`{c}`" if i == 0 else c.replace("|", "\\|") for i, c in enumerate(r))
+                          + " |\n" for r in variable_rows(md))
+
+
 def tables(fmu_paths) -> str:
     from fmpy import read_model_description
-
-    from .commands import markdown_table
 
     parts = []
     for p in fmu_paths:

@@ -180,3 +180,20 @@ def read_description(path: Union[str, Path], *, need_binary: bool = True, need_c
         return read_model_description(str(path))
     except Exception as e:  # noqa: BLE001 - fmpy raises plain Exceptions, lxml errors, ...
         raise FMUFileError(path, [f"fmpy cannot read its {MODEL_DESCRIPTION}: {type(e).__name__}: {e}"]) from None
+
+
+def validation_problems(path) -> list[str]:
+    """Every problem of the FMU file at ``path``: flexfmu's checks of the archive (readable,
+    member paths, modelDescription.xml, this platform's binary, every member's CRC), then,
+    when its model description could be read, fmpy's validation (schema, variables, model
+    structure).  Never raises."""
+    problems, readable = inspect_archive(path, need_binary=True, check_data=True)
+    if not readable:
+        return problems
+    try:
+        from fmpy.validation import validate_fmu      # here: fmpy is slow to import (a fast --help)
+
+        more = validate_fmu(str(path))
+    except Exception as e:  # noqa: BLE001 - fmpy's own failure is one more problem, not a traceback
+        more = [f"fmpy's validation failed: {type(e).__name__}: {e}"]
+    return problems + [p for p in more if p not in problems]

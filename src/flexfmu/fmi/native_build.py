@@ -75,11 +75,15 @@ WRAPPER3_DIR = CORE_DIR / "fmi3"
 CORE_SOURCES = ("flexcore.c", "dop853.c", "propagate.c") + tuple(Path(f).name for f in core_build.LOAD_SOURCES)
 CORE_HEADERS = ("flexcore.h", "dop853.h", "propagate.h") + tuple(Path(f).name for f in core_build.LOAD_HEADERS)
 _CORE_PATHS = {Path(f).name: f for f in core_build.LOAD_SOURCES + core_build.LOAD_HEADERS}
-WRAPPER_SOURCES = ("ffm_instance.c", "fmi2_api.c")
-WRAPPER_HEADERS = ("ffm.h", "ffm_instance.h", "fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-# FMI 3.0: the same instance logic (fmi2/ffm_instance.c, ffm.h), the FMI 3.0 layer and headers
-INSTANCE_FILES = ("ffm_instance.c", "ffm.h", "ffm_instance.h")
-WRAPPER3_FILES = ("fmi3_api.c", "fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+WRAPPER_SOURCES = ("ffm_instance.c", "ffm_wrap.c", "fmi2_api.c")
+WRAPPER_HEADERS = ("ffm.h", "ffm_instance.h", "ffm_wrap.h", "fmi2Functions.h", "fmi2FunctionTypes.h",
+                   "fmi2TypesPlatform.h", "fmi2_cosim.h")
+# FMI 3.0: the same instance logic (fmi2/ffm_instance.c, ffm.h, ffm_wrap.c), the FMI 3.0 layer and headers
+INSTANCE_FILES = ("ffm_instance.c", "ffm_wrap.c", "ffm.h", "ffm_instance.h", "ffm_wrap.h")
+WRAPPER3_FILES = ("fmi3_api.c", "fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h", "fmi3_absent.h")
+# what every FMI wrapper shares (logging, state names, FMU-state functions), either version
+COMMON_DIR = CORE_DIR / "fmi_common"
+COMMON_FILES = ("fmi_common.c", "fmi_common.h")
 FMI_VERSIONS = (2, 3)
 DATA_SOURCE = "ffm_data.c"
 GUID_PLACEHOLDER = "@FLEXFMU-NATIVE-GUID@"
@@ -88,6 +92,7 @@ BUILD_INFO = "flexfmu_build.json"
 NATIVE_KIND = "spacecraft-native"
 # the parts of flexfmu a native FMU's tables are computed from (its rebuild fingerprint)
 FINGERPRINTED = ("config", "data", "dynamics", "fem", "native", "loads", "fmi/spacecraft_slave.py", "fmi/slavebase.py",
+                 "fmi/parameters.py", "fmi/model_equations.py",
                  "fmi/native_build.py", "fmi/native_md3.py", "fmi/build.py", "simulate.py", "orbit.py")
 # units the states and derivatives add to the slave's
 EXTRA_UNITS = {"1/s": ({"s": -1}, 1.0, [])}
@@ -102,9 +107,6 @@ LOG_CATEGORIES = (
 )
 TIP_PROBE = 1e-4           # [m] tip of the variant builds that measure the tip shapes (linear: any small value)
 ZETA_PROBE = 0.5           # damping ratio of the variant builds that measure the damping patches
-INITIAL_ROLES = ("pitch0", "roll0", "yaw0", "pitch_rate0", "roll_rate0", "yaw_rate0")
-DEPLOY_ROLES = ("deploy_start", "deploy_duration", "deploy_from", "deploy_to", "deploy_acceleration",
-                "deploy_enabled")
 
 
 class NativeBuildError(RuntimeError):
@@ -177,71 +179,42 @@ class _Tables:
 
 
 def _input_roles(model, slave_vars, env=None) -> list:
-    """(name, role, index, start, nominal) of the slave's inputs, in value-reference order (``env``:
-    the model's loads, whose inputs are FFM_IN_LOAD)."""
-    loads = {v.name: v.offset for v in env.fmu_inputs()} if env is not None else {}
-    coord = {f"{c.name}.Q": i for i, c in enumerate(model.layout.coordinates)}
-    wheel = {f"{w}.torque": i for i, w in enumerate(model.layout.wheel_names)}
+    """(name, role, index, start, nominal) of the slave's inputs, in value-reference order: the roles
+    of the one input table (flexfmu.fmi.parameters.spacecraft_inputs; ``env``: the model's loads,
+    whose inputs are FFM_IN_LOAD)."""
+    from .parameters import spacecraft_inputs
+
+    table = {i.name: i for i in spacecraft_inputs(model, env)}
+    floor = {"FFM_IN_THETA_DOT": 1e-3, "FFM_IN_N2": 1e-6, "FFM_IN_LOAD": 1.0}   # nominal of a zero start
     out = []
     for v in slave_vars:
         if v["causality"] != "input":
             continue
-        n, start = v["name"], float(v["start"])
-        m = re.fullmatch(r"torque_(dist|ctrl)_([xyz])", n)
-        if m:
-            role = "FFM_IN_TORQUE_DIST" if m.group(1) == "dist" else "FFM_IN_TORQUE_CTRL"
-            out.append((n, role, "xyz".index(m.group(2)), start, 1.0))
-        elif n == "theta_dot":
-            out.append((n, "FFM_IN_THETA_DOT", 0, start, abs(start) or 1e-3))
-        elif n == "mu_over_R3":
-            out.append((n, "FFM_IN_N2", 0, start, abs(start) or 1e-6))
-        elif n in coord:
-            out.append((n, "FFM_IN_Q", coord[n], start, 1.0))
-        elif n in wheel:
-            out.append((n, "FFM_IN_WHEEL", wheel[n], start, 1.0))
-        elif n in loads:
-            out.append((n, "FFM_IN_LOAD", loads[n], start, abs(start) or 1.0))
-        else:
+        n, start, i = v["name"], float(v["start"]), table.get(v["name"])
+        if i is None:
             raise NativeBuildError(f"input {n!r} of the spacecraft slave has no native equivalent")
+        out.append((n, i.role, i.index, start, (abs(start) or floor[i.role]) if i.role in floor else 1.0))
     return out
 
 
 def _param_roles(model, slave_vars, damp_names, env=None) -> list:
     """(name, type, tunable, role, index, start, check) of the slave's parameters, in value-reference
-    order (``env``: the model's loads, whose parameters are FFM_PAR_LOAD at their loads-data offset)."""
-    loads = {v.name: v for v in env.fmu_parameters()} if env is not None else {}
-    checks = {"": "FFM_CHECK_FINITE", "nonneg": "FFM_CHECK_NONNEG", "unit": "FFM_CHECK_UNIT"}
-    tips = {f"{t}0": j for j, t in enumerate(model.tips)}
-    deploy = {f"{dm.name}.{r}": (d, r) for d, dm in enumerate(model.deploying) for r in DEPLOY_ROLES}
+    order: the roles of the one parameter table (flexfmu.fmi.parameters.spacecraft_parameters;
+    ``env``: the model's loads, whose parameters are FFM_PAR_LOAD at their loads-data offset)."""
+    from .parameters import spacecraft_parameters
+
+    table = {p.name: p for p in spacecraft_parameters(model, env)}
     damp = {f"{name}.damping_ratio": g for g, name in enumerate(damp_names)}
-    fixed = {"linear": "FFM_PAR_LINEAR", "stiffening": "FFM_PAR_STIFFENING", "rtol": "FFM_PAR_RTOL",
-             "tumble_limit": "FFM_PAR_TUMBLE"}
     out = []
     for v in slave_vars:
         if v["causality"] != "parameter":
             continue
-        n = v["name"]
-        typ = "FFM_BOOLEAN" if v["type"] == "Boolean" else "FFM_REAL"
-        tunable = int(v["variability"] == "tunable")
-        start = float(v["start"])
-        if n in INITIAL_ROLES:
-            role, index = "FFM_PAR_INITIAL", INITIAL_ROLES.index(n)
-        elif n in tips:
-            role, index = "FFM_PAR_TIP", tips[n]
-        elif n in deploy:
-            index, r = deploy[n]
-            role = "FFM_PAR_" + {"deploy_start": "DEPLOY_START", "deploy_duration": "DEPLOY_DURATION",
-                                 "deploy_from": "DEPLOY_FROM", "deploy_to": "DEPLOY_TO",
-                                 "deploy_acceleration": "DEPLOY_ACCEL", "deploy_enabled": "DEPLOY_ENABLED"}[r]
-        elif n in damp:
-            role, index = "FFM_PAR_DAMPING", damp[n]
-        elif n in fixed:
-            role, index = fixed[n], 0
-        elif n in loads:
-            role, index = "FFM_PAR_LOAD", loads[n].offset
-        else:
+        n, p = v["name"], table.get(v["name"])
+        if p is None:
             raise NativeBuildError(f"parameter {n!r} of the spacecraft slave has no native equivalent")
-        out.append((n, typ, tunable, role, index, start, checks[loads[n].check] if n in loads else "FFM_CHECK_FINITE"))
+        index = damp[n] if p.role == "FFM_PAR_DAMPING" else p.index     # the order of _damping_patches
+        out.append((n, "FFM_BOOLEAN" if v["type"] == "Boolean" else "FFM_REAL", int(v["variability"] == "tunable"),
+                    p.role, index, float(v["start"]), p.check))
     return out
 
 
@@ -290,8 +263,8 @@ def _nominals(model, theta_dot: float) -> np.ndarray:
 
 def _tip_override_keys(slave) -> dict:
     """tip parameter name -> its configuration override key, from the slave's parameter table
-    (``_par_meta``: name -> (override key, ...); the slave alone decides a tip's direction)."""
-    return {n: meta[0] for n, meta in slave._par_meta.items() if n.endswith("0") and meta[0] and ".tip" in meta[0]}
+    (flexfmu.fmi.parameters: it alone decides a tip's direction)."""
+    return {n: p.key for n, p in slave._params.items() if p.role == "FFM_PAR_TIP"}
 
 
 def _member_config(sc, member: str):
@@ -471,7 +444,7 @@ def _tables(text, file, sc, slave) -> _Tables:
     from ..dynamics.outputs import core_output_specs, needs_dynamics
     from ..dynamics.structure import build
     from ..native import pack
-    from ..simulate import absolute_tolerances
+    from ..propagate import absolute_tolerances
 
     model = build(sc)
     block = pack(model)
@@ -858,15 +831,17 @@ def _stage_sources(src: Path, fmi_version: int) -> list[str]:
     generated ffm_data.c last)."""
     for f in CORE_SOURCES + CORE_HEADERS:
         shutil.copy2(CORE_DIR / _CORE_PATHS.get(f, f), src / f)
+    for f in COMMON_FILES:
+        shutil.copy2(COMMON_DIR / f, src / f)
     if fmi_version == 2:
         for f in WRAPPER_SOURCES + WRAPPER_HEADERS:
             shutil.copy2(WRAPPER_DIR / f, src / f)
-        return list(CORE_SOURCES + WRAPPER_SOURCES) + [DATA_SOURCE]
+        return list(CORE_SOURCES + WRAPPER_SOURCES) + ["fmi_common.c", DATA_SOURCE]
     for f in INSTANCE_FILES:
         shutil.copy2(WRAPPER_DIR / f, src / f)
     for f in WRAPPER3_FILES:
         shutil.copy2(WRAPPER3_DIR / f, src / f)
-    c_files = [f for f in INSTANCE_FILES + WRAPPER3_FILES if f.endswith(".c")]
+    c_files = [f for f in INSTANCE_FILES + WRAPPER3_FILES + COMMON_FILES if f.endswith(".c")]
     return list(CORE_SOURCES) + c_files + [DATA_SOURCE]
 
 

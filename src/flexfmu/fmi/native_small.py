@@ -13,7 +13,8 @@ The builder instantiates the pythonfmu slave and takes its variable table, initi
 dependencies, description and log categories; the model description is written by the
 pythonfmu builder's own ``build.model_description_xml`` (so the two kinds cannot drift apart),
 with ``needsExecutionTool = false`` and the ``<SourceFiles>`` of ``sources/``.  The C code is
-the generic FMI 2.0 layer ``native/c/simple_fmu/sfm_fmi2.c`` and the model
+the generic FMI 2.0 layer ``native/c/simple_fmu/sfm_fmi2.c`` over the version-independent core
+``sfm_common.c`` and the helpers of every wrapper ``native/c/fmi_common/fmi_common.c``, and the model
 (``native/c/orbit_fmu/orbit_model.c``: the Kepler solve of flexfmu.orbit; or
 ``native/c/controller_fmu/controller_model.c``: PD / LQR); the generated ``sources/sfm_data.c``
 holds the variable table and, for the controller, the LQR gain computed here from the linear
@@ -39,10 +40,13 @@ from .native_build import (CORE_DIR, NativeBuildError, _c_array, _c_double, _c_s
                            _zip_fmu, compile_flags)
 
 SIMPLE_DIR = CORE_DIR / "simple_fmu"
-FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "fmi2_cosim.h")
+FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h", "fmi3_absent.h")
 LAYER = {2: "sfm_fmi2.c", 3: "sfm_fmi3.c"}         # the FMI layer of each version, over the same models
-LAYER_FILES = ("sfm_fmi2.c", "sfm_fmi3.c", "sfm.h")
+CORE_FILES = ("sfm_common.c", "sfm.h")            # the version-independent core under both layers
+COMMON_DIR = CORE_DIR / "fmi_common"                # what every native FMU's FMI wrapper shares
+COMMON_FILES = ("fmi_common.c", "fmi_common.h")
+LAYER_FILES = ("sfm_fmi2.c", "sfm_fmi3.c") + CORE_FILES
 HEADERS = {2: ("fmi2", FMI2_HEADERS), 3: ("fmi3", FMI3_HEADERS)}
 FMI3_CATEGORIES = (("logStatusWarning", "warnings"), ("logStatusDiscard", "fmi3Discard"),
                    ("logStatusError", "errors"), ("logStatusFatal", "fatal errors"), ("logAll", "every message"))
@@ -147,6 +151,8 @@ def _fingerprint(kind: str, toml_text: Optional[str], weights: Mapping[str, floa
     h.update((toml_text or "").encode() + b"\0" + json.dumps(dict(weights), sort_keys=True).encode())
     here = Path(__file__).resolve().parent
     files = [SIMPLE_DIR / f for f in LAYER_FILES] + [CORE_DIR / MODEL_FILES[kind][0] / MODEL_FILES[kind][1]]
+    files += [COMMON_DIR / f for f in COMMON_FILES] + [CORE_DIR / "fmi2" / "fmi2_cosim.h",
+                                                       CORE_DIR / "fmi3" / "fmi3_absent.h"]
     files += [here / "native_small.py", here / "build.py", here / f"{kind}_slave.py", here / "slavebase.py"]
     if kind == "orbit":
         files.append(here.parent / "orbit.py")
@@ -198,14 +204,16 @@ def _build(kind: str, dest: Path, model_identifier: str, model_name: str, slave,
     stage = work / "fmu"
     src = stage / "sources"
     src.mkdir(parents=True)
-    for f in (LAYER[fmi_version], "sfm.h"):
+    for f in (LAYER[fmi_version],) + CORE_FILES:
         shutil.copy2(SIMPLE_DIR / f, src / f)
+    for f in COMMON_FILES:
+        shutil.copy2(COMMON_DIR / f, src / f)
     header_dir, headers = HEADERS[fmi_version]
     for f in headers:
         shutil.copy2(CORE_DIR / header_dir / f, src / f)
     folder, model_c = MODEL_FILES[kind]
     shutil.copy2(CORE_DIR / folder / model_c, src / model_c)
-    sources = [LAYER[fmi_version], model_c, DATA_SOURCE]
+    sources = [LAYER[fmi_version], "sfm_common.c", "fmi_common.c", model_c, DATA_SOURCE]
     data_text = _c_data(kind, model_identifier, variables, idata, data, note)
     (src / DATA_SOURCE).write_text(data_text, encoding="utf-8")
     md_args = dict(model_name=model_name, model_identifier=model_identifier, description=description,

@@ -21,10 +21,9 @@ from flexfmu.fmi.bootstrap import _bootstrap_flexfmu  # noqa: E402
 # END BOOTSTRAP
 _FLEXFMU_NOTE = _bootstrap_flexfmu(_HERE)
 
-from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real  # noqa: E402
 from pythonfmu.enums import Fmi2Status  # noqa: E402
 
-from flexfmu.fmi.slavebase import SlaveChecks, pack_state, unpack_state  # noqa: E402
+from flexfmu.fmi.slavebase import Fmi2Slave  # noqa: E402
 
 from flexfmu.orbit import MU_EARTH, KeplerOrbit  # noqa: E402
 
@@ -48,27 +47,14 @@ _OUTPUTS = (
     ("v_y", "m/s", "inertial velocity, perifocal y"),
     ("v_z", "m/s", "inertial velocity, perifocal z"),
 )
-_STATE_KEYS = ("_t", "_p", "_y", "_initialized")
 
 
 class OrbitSlave(Fmi2Slave):
     """Keplerian orbit, FMI 2.0 co-simulation."""
 
-    # shared with the other slaves (the pythonfmu binary needs `class X(Fmi2Slave):` literally)
-    _check_model_description = SlaveChecks._check_model_description
-    variable_table = SlaveChecks.variable_table
-    # FMI calling rules pythonfmu does not check (logged at fmi2Error, see slavebase)
-    _meta, _refuse, _type_problem = SlaveChecks._meta, SlaveChecks._refuse, SlaveChecks._type_problem
-    _set_problem, _checked_set, _checked_get = SlaveChecks._set_problem, SlaveChecks._checked_set, SlaveChecks._checked_get
-    get_real, get_integer, get_boolean, get_string = (SlaveChecks.get_real, SlaveChecks.get_integer,
-                                                      SlaveChecks.get_boolean, SlaveChecks.get_string)
-    set_real, set_integer, set_boolean, set_string = (SlaveChecks.set_real, SlaveChecks.set_integer,
-                                                      SlaveChecks.set_boolean, SlaveChecks.set_string)
-    _state_identity, _foreign_state = SlaveChecks._state_identity, SlaveChecks._foreign_state
-    _refuse_foreign_state = SlaveChecks._refuse_foreign_state
-
     author = "flexfmu"
     description = "Keplerian orbit: true anomaly, rates, radius and mu/R^3 for the flexfmu spacecraft FMUs"
+    _STATE_KEYS = ("_t", "_p", "_y", "_initialized", "_init_error")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -80,21 +66,12 @@ class OrbitSlave(Fmi2Slave):
         self._variables: list[dict] = []
         self._y = self._evaluate(self._make_orbit(), 0.0)
         for name, _, unit, text in _PARAMS:
-            self._register(Real(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                                initial=Fmi2Initial.exact, description=text,
-                                getter=(lambda n=name: self._p[n]), setter=(lambda v, n=name: self._set_par(n, v))),
-                           dict(type="Real", causality="parameter", variability="fixed", initial="exact",
-                                start=self._p[name], unit=unit, description=text))
+            self._register_var(name, "Real", "parameter", "fixed", unit=unit, description=text, start=self._p[name],
+                               getter=lambda n=name: self._p[n], setter=lambda v, n=name: self._set_par(n, v))
         for i, (name, unit, text) in enumerate(_OUTPUTS):
-            self._register(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                                initial=Fmi2Initial.calculated, description=text, getter=(lambda i=i: self._output(i))),
-                           dict(type="Real", causality="output", variability="continuous", initial="calculated",
-                                start=None, unit=unit, description=text))
+            self._register_var(name, "Real", "output", "continuous", unit=unit, description=text,
+                               getter=lambda i=i: self._output(i))
         self._check_model_description(_HERE, _FLEXFMU_NOTE)
-
-    def _register(self, var, meta):
-        self.register_variable(var, nested=False)
-        self._variables.append(dict(meta, name=var.name, valueReference=var.value_reference))
 
     def initial_dependencies(self) -> dict:
         return {name: [n for n, *_ in _PARAMS] for name, _, _ in _OUTPUTS}
@@ -131,7 +108,7 @@ class OrbitSlave(Fmi2Slave):
         self._t = float(start_time)
 
     def exit_initialization_mode(self):
-        SlaveChecks._flush_notes(self)
+        self._flush_notes()
         self._init_error = ""
         try:
             self._orbit = self._make_orbit()
@@ -152,36 +129,8 @@ class OrbitSlave(Fmi2Slave):
             self._t = t_end
             return True
         except Exception as e:  # noqa: BLE001 - the host must not crash
-            self.log(f"{self.instance_name}: doStep at t = {current_time!r} s failed: {e}", Fmi2Status.error)
-            return False
-
-    def _get_fmu_state(self):
-        return {**self._state_identity(), "_t": self._t, "_p": dict(self._p), "_y": list(self._y),
-                "_initialized": self._initialized, "_init_error": self._init_error}
-
-    def _set_fmu_state(self, state):
-        if self._refuse_foreign_state(state):
-            return
-        try:
-            self._set_fmu_state_unsafe(state)
-        except Exception as e:  # noqa: BLE001 - never raised into pythonfmu
-            self._init_error = f"{self.instance_name}: invalid FMU state: {e}"
-            self.log(self._init_error, Fmi2Status.error)
+            return self._fail(f"doStep at t = {current_time!r} s failed: {e}")
 
     def _set_fmu_state_unsafe(self, state):
-        if "_invalid" in state:
-            raise ValueError(state["_invalid"])
-        self._t = state["_t"]
-        self._p = dict(state["_p"])
-        self._y = list(state["_y"])
-        self._initialized = state["_initialized"]
-        self._init_error = state.get("_init_error", "")
+        self._restore(state)
         self._orbit = self._make_orbit() if self._initialized and not self._init_error else None
-
-    @staticmethod
-    def _fmu_state_to_bytes(state) -> bytes:
-        return pack_state(state)
-
-    @staticmethod
-    def _fmu_state_from_bytes(state: bytes):
-        return unpack_state(state)          # {"_invalid": why} for bytes that are not a state (never raises)

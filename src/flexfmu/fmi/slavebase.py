@@ -14,6 +14,12 @@ that status) and changes nothing:
 - a serialized state is ``FLEXFMU-STATE 1 <guid> <phase> <length> <crc32>\\n`` and the JSON
   payload: the shim refuses another FMU's, a truncated or a corrupted one at
   ``fmi2DeSerializeFMUstate``, the slave (hosts without the shim) at ``fmi2SetFMUstate``.
+
+Also shared: the registration of a variable with its metadata (:meth:`SlaveChecks._register_var`),
+the status helpers (:meth:`SlaveChecks._fail`: fmi2Error, :meth:`SlaveChecks._discard`:
+fmi2Discard) and the copy of named attributes into and out of an FMU state.  A slave module
+imports :class:`Fmi2Slave` from here under pythonfmu's name: its class line stays
+``class X(Fmi2Slave):``, the line ``flexfmu build`` renames.
 """
 from __future__ import annotations
 
@@ -21,6 +27,10 @@ import json
 import math
 import os
 import zlib
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
+from pythonfmu import Fmi2Slave as _PythonfmuSlave
+from pythonfmu.enums import Fmi2Status
 
 STATE_MAGIC = "FLEXFMU-STATE 1 "
 _SETTABLE = ("input", "parameter")
@@ -30,7 +40,10 @@ _CONVERT = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 def pack_state(state: dict) -> bytes:
     """The serialized FMU state: header line (GUID, phase, payload length and CRC-32) + JSON."""
-    payload = json.dumps(state).encode("utf-8")
+    # json writes floats with repr: exact round trip, so a restored state is bitwise identical;
+    # "_local_*" entries are process-local objects (a built model), not serialized
+    payload = json.dumps({k: v for k, v in state.items() if not k.startswith("_local_")},
+                         default=_jsonable).encode("utf-8")
     phase = "initialized" if state.get("_initialized") else "instantiated"
     head = f"{STATE_MAGIC}{state.get('_guid') or 'none'} {phase} {len(payload)} {zlib.crc32(payload):08x}\n"
     return head.encode("ascii") + payload
@@ -58,20 +71,113 @@ def unpack_state(blob: bytes) -> dict:
         return {"_invalid": f"cannot decode a serialized FMU state: {type(e).__name__}: {e}"}
 
 
+def _jsonable(v):
+    """numpy arrays and scalars in a state as lists and floats (json's ``default``)."""
+    if hasattr(v, "tolist"):
+        return v.tolist()
+    raise TypeError(f"an FMU state entry of type {type(v).__name__} is not serializable")
+
+
+def _copy(v):
+    """A copy of a state value that later changes of the slave do not reach."""
+    if isinstance(v, dict):
+        return dict(v)
+    if isinstance(v, list):
+        return list(v)
+    return v.copy() if hasattr(v, "copy") and hasattr(v, "tolist") else v
+
+
+def _embedded_library_problem(here: str) -> str:
+    """Why the FMU's own flexfmu copy (beside the slave, in ``here``) cannot use its compiled
+    library ("" when it can, or when flexfmu is not the FMU's copy).  Checked before the core
+    is loaded, which would compile a missing or stale library: an FMU must never need a
+    compiler at run time."""
+    import ctypes
+
+    import flexfmu
+    from flexfmu.native import build as native_build
+
+    pkg = os.path.dirname(os.path.abspath(flexfmu.__file__))
+    if os.path.normcase(pkg) != os.path.normcase(os.path.join(here, "flexfmu")):
+        return ""                                     # an installed flexfmu: its own rules (it may compile)
+    lib = os.path.join(native_build.PREBUILT_DIR, native_build.library_filename())
+    if not os.path.isfile(lib):
+        return f"the FMU carries no compiled core ({lib} is missing)"
+    try:
+        handle = ctypes.CDLL(lib)
+        handle.fc_source_hash.restype = ctypes.c_char_p
+        built = handle.fc_source_hash().decode()
+    except (OSError, AttributeError) as e:
+        return f"{lib} does not load: {e}"
+    want = native_build.source_hash()
+    if built != want:
+        return f"{lib} was built from other sources (hash {built}, the FMU's C sources {want})"
+    return ""
+
+
+def compiled_core_engine(here: str, verdict: dict) -> tuple:
+    """("c", where the library is) or ("python", why not) for a slave in ``here``; decided once
+    per process and kept in ``verdict`` (the slave module's dict: keys "engine", "note")."""
+    if not verdict:
+        from flexfmu import native
+        from flexfmu.native import build as native_build
+
+        problem = _embedded_library_problem(here)
+        if not problem and not native.available():
+            problem = f"the compiled core is not available: {native.unavailable_reason()}"
+        if problem:
+            verdict.update(engine="python", note=problem)
+        else:
+            verdict.update(engine="c", note=native_build.PREBUILT_DIR)
+    return verdict["engine"], verdict["note"]
+
+
 def _article(word: str) -> str:
     return "an" if word[:1].lower() in "aeiou" else "a"
 
 
 class SlaveChecks:
-    """Mixin for the pythonfmu slaves (assigned attribute by attribute: the pythonfmu binary
-    needs ``class X(Fmi2Slave):`` literally); ``self._variables`` is the list of variable
-    metadata dicts in value-reference order, ``self._initialized`` whether
-    ``fmi2ExitInitializationMode`` succeeded."""
+    """Mixin for the pythonfmu slaves (through :class:`Fmi2Slave`); ``self._variables`` is the
+    list of variable metadata dicts in value-reference order, ``self._initialized`` whether
+    ``fmi2ExitInitializationMode`` succeeded; ``_STATE_KEYS`` the attributes an FMU state
+    copies, ``_STATE_ERROR`` the attribute that holds why the instance refuses its steps."""
+
+    _STATE_KEYS: tuple = ()
+    _STATE_ERROR = "_init_error"
+
+    # ------------------------------------------------------------ variables
+    def _register_var(self, name: str, typ: str, causality: str, variability: str, *, unit=None,
+                      description: str = "", start=None, getter=None, setter=None) -> None:
+        """Register one variable with pythonfmu and its metadata (what the builder writes into
+        modelDescription.xml); ``typ`` "Real", "Integer" or "Boolean", ``causality`` "input",
+        "parameter" or "output" (initial: none, exact, calculated), ``variability`` an FMI name."""
+        initial = {"input": None, "parameter": "exact", "output": "calculated"}[causality]
+        cls = {"Real": Real, "Integer": Integer, "Boolean": Boolean}[typ]
+        kw = dict(causality=Fmi2Causality[causality], variability=Fmi2Variability[variability],
+                  description=description, getter=getter)
+        if initial is not None:
+            kw["initial"] = Fmi2Initial[initial]
+        if setter is not None:
+            kw["setter"] = setter
+        var = cls(name, **kw)
+        self.register_variable(var, nested=False)
+        self._variables.append(dict(type=typ, causality=causality, variability=variability, initial=initial,
+                                    start=None if causality == "output" else start, unit=unit,
+                                    description=description, name=name, valueReference=var.value_reference))
+
+    # ------------------------------------------------------------ statuses
+    def _fail(self, msg: str) -> bool:
+        """Refuse the call: logged at fmi2Error (the status shim then returns fmi2Error); False."""
+        self.log(f"{self.instance_name}: {msg}", Fmi2Status.error)
+        return False
+
+    def _discard(self, msg: str) -> bool:
+        """The step is not accepted: logged at fmi2Discard (the shim's status); False."""
+        self.log(f"{self.instance_name}: {msg}", Fmi2Status.discard)
+        return False
 
     def _flush_notes(self) -> None:
         """Log the notes the constructor could not (see _check_model_description)."""
-        from pythonfmu.enums import Fmi2Status
-
         for note in getattr(self, "_deferred_notes", ()):
             self.log(note, Fmi2Status.warning)
         self._deferred_notes = []
@@ -79,8 +185,6 @@ class SlaveChecks:
     def _check_model_description(self, here: str, note: str) -> None:
         """Inside an extracted FMU: the registered variables must be those of its modelDescription.xml;
         keeps its GUID (``self._md_guid``, None outside an FMU) for the FMU states."""
-        from pythonfmu.enums import Fmi2Status
-
         self._md_guid = None
         # logged at exitInitializationMode, not here: pythonfmu 0.7 crashes in fmi2FreeInstance
         # (PySlaveInstance::clearLogBuffer) when the constructor logged and the instance is freed
@@ -118,8 +222,6 @@ class SlaveChecks:
         return table.get(vr)
 
     def _refuse(self, problems: list) -> None:
-        from pythonfmu.enums import Fmi2Status
-
         self.log(f"{self.instance_name}: " + "; ".join(problems), Fmi2Status.error)
 
     def _type_problem(self, function: str, typ: str, vr):
@@ -210,9 +312,52 @@ class SlaveChecks:
                     f"{mine['_model']}, GUID {mine['_guid']}")
         return None
 
+    def _snapshot(self) -> dict:
+        """The attributes ``_STATE_KEYS`` (copies) and the identity: the slave's FMU state."""
+        st = {k: _copy(getattr(self, k)) for k in self._STATE_KEYS}
+        st.update(self._state_identity())
+        return st
+
+    def _restore(self, state: dict) -> None:
+        """The attributes ``_STATE_KEYS`` from ``state`` (copies; KeyError names a missing one)."""
+        for k in self._STATE_KEYS:
+            setattr(self, k, _copy(state[k]))
+
+    def _get_fmu_state(self):
+        return self._snapshot()
+
+    def _set_fmu_state(self, state):
+        """Set ``state`` (another FMU's refused); a state that cannot be set is logged at fmi2Error
+        and every later doStep refused (never raised into pythonfmu)."""
+        if self._refuse_foreign_state(state):
+            return
+        try:
+            if "_invalid" in state:
+                raise ValueError(state["_invalid"])
+            self._set_fmu_state_unsafe(state)
+        except Exception as e:  # noqa: BLE001 - never raised into pythonfmu
+            setattr(self, self._STATE_ERROR, f"{self.instance_name}: invalid FMU state: {e}")
+            self.log(getattr(self, self._STATE_ERROR), Fmi2Status.error)
+
+    def _set_fmu_state_unsafe(self, state: dict) -> None:
+        self._restore(state)
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        return pack_state(state)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes):
+        return unpack_state(state)          # {"_invalid": why} for bytes that are not a state (never raises)
+
     def _refuse_foreign_state(self, state) -> bool:
         """Log and return True when ``state`` is another FMU's (the instance is left as it was)."""
         why = self._foreign_state(state)
         if why:
             self._refuse([f"fmi2SetFMUstate refused: {why}"])
         return why is not None
+
+
+class Fmi2Slave(SlaveChecks, _PythonfmuSlave):
+    """pythonfmu's ``Fmi2Slave`` with the checks, registration, statuses and FMU states above
+    (a slave module imports it as ``Fmi2Slave``: see the module docstring)."""

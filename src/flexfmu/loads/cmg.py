@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config.errors import Collector
+from ..problems import Collector
 from .envbase import Accumulator, Context, PointRequest, Probes, Resolved, check_member, finite, number, unit, vec3
 
 KIND = "cmg"

@@ -13,7 +13,7 @@ import csv
 import math
 from pathlib import Path
 
-from ..config.errors import ConfigError, Problem
+from ..problems import ConfigError, Problem
 from .table import TORQUE_TARGETS, Load, check_coordinates
 
 

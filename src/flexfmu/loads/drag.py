@@ -28,10 +28,10 @@ from typing import Optional
 
 import numpy as np
 
-from ..config.errors import Collector
+from ..problems import Collector
 from ..orbit import R_EARTH
 from .envbase import (Accumulator, Context, Probes, Resolved, surface_facets, surface_requests, number,
-                      surface_problems, unit, vec3)
+                      surface_problems, vec3)
 
 KIND = "drag"
 #: C parameter layout (c/loads/fl_drag.c): C_D, h0, H, R0

@@ -35,7 +35,7 @@ from typing import Optional
 
 import numpy as np
 
-from ..config.errors import Collector, ConfigError, Problem
+from ..problems import Collector, ConfigError, Problem
 from ..dynamics.attitude import quat_to_dcm
 
 #: stride of one facet in the packed doubles: rho0[3], normal[3], area, Phi[3 n]
@@ -266,6 +266,7 @@ class Context:
     r_c: np.ndarray
     S_p: np.ndarray
     M: float
+    x: Optional[np.ndarray] = None      # the whole state (a load with states reads x[Resolved.aux])
 
     @property
     def R(self) -> float:
@@ -298,7 +299,7 @@ def context(model, t: float, x: np.ndarray, orbit) -> Context:
     v_N = mu_over_h(orbit) * np.array([-math.sin(theta), orbit.e + math.cos(theta), 0.0])
     kin = eom.kinematics(model, t, p, pd)
     mt = eom.mass_terms(model, kin)
-    return Context(float(t), p, pd, x[4:7].copy(), C_NB.T, r_N, v_N, mt.r_c, mt.S_p, model.mass)
+    return Context(float(t), p, pd, x[4:7].copy(), C_NB.T, r_N, v_N, mt.r_c, mt.S_p, model.mass, np.asarray(x, float))
 
 
 def eclipsed(r_N: np.ndarray, sun_N: np.ndarray, radius: float) -> bool:
@@ -345,7 +346,8 @@ class Resolved:
     """A load bound to a model: what both evaluations read.  ``kind`` (registry name), ``name``
     (prefix of its inputs), ``facets`` (or None), ``par`` the packed parameters (the C layout of
     its kind), ``inputs`` the names of its inputs and ``defaults`` their values, ``spec`` the
-    description it came from."""
+    description it came from, ``aux`` the slice of its auxiliary states in the state vector
+    (None: it has none; set by flexfmu.loads.registry.resolve from the model's layout)."""
 
     kind: str
     name: str
@@ -354,3 +356,4 @@ class Resolved:
     inputs: tuple
     defaults: np.ndarray
     spec: object
+    aux: Optional[slice] = None

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config.errors import Collector
+from ..problems import Collector
 from ..orbit import R_EARTH
 from .envbase import Accumulator, Context, Resolved, number, unit, vec3
 

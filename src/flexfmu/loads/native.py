@@ -94,6 +94,11 @@ class NativeLoads:
 
     def attach(self, core: native.Core) -> None:
         """Evaluate these loads in ``core``'s right-hand sides and outputs (the record must outlive it)."""
+        if core.model.layout.n_aux != self.environment.n_aux or core.model is not self.environment.model and \
+                core.model.layout.aux_states != self.environment.model.layout.aux_states:
+            raise ValueError(f"NativeLoads.attach: the loads have the auxiliary states "
+                             f"{[a.name for a in self.environment.model.layout.aux_states]}, the core's model "
+                             f"{[a.name for a in core.model.layout.aux_states]}")
         core._u.env = self.address
         core._loads = self                  # keeps the record alive as long as the core
 

@@ -10,6 +10,13 @@ registries (:data:`ENVIRONMENT` / :data:`ACTUATORS` here, ``FL_KINDS`` there).
   packed parameters, inputs): :meth:`Environment.generalized_force` is the reference
   evaluation (eqs. L1, L2 of :mod:`flexfmu.loads.envbase`), :meth:`Environment.packed` the
   data of the compiled twin.
+
+Auxiliary states: a kind whose loads carry states of their own (a thermal lag's curvature, a
+thruster's delta-v) defines in its module ``aux_states(spec, name)`` (their
+:class:`~flexfmu.dynamics.layout.AuxState` declarations: names, units, sizes; empty for a load
+without), ``aux_initial(res, ctx, u)`` and ``aux_derivative(res, ctx, u)``.  :func:`aux_states`
+puts them at the end of the model's state (``StateLayout.aux``), :meth:`Environment.aux_derivative`
+is their reference derivative, the C twin writes them in its apply function (``fl_ctx.aux_dot``).
 """
 from __future__ import annotations
 
@@ -18,7 +25,7 @@ from typing import Optional
 
 import numpy as np
 
-from ..config.errors import Collector, ConfigError, Problem
+from ..problems import Collector, ConfigError, Problem
 from . import cmg, drag, magnetic, srp, thermal, thruster
 from .envbase import Accumulator, Probes, context, from_table
 
@@ -36,9 +43,9 @@ ACTUATORS = {
 }
 TABLES = {"environment": ENVIRONMENT, "actuators": ACTUATORS}
 FL_MAGIC = 0x4C464C46          # "FLFL" as a little-endian int32 (c/loads/fl_loads.h)
-FL_VERSION = 1
-FL_HEADER_INTS = 8
-FL_ROW_INTS = 6
+FL_VERSION = 2
+FL_HEADER_INTS = 9
+FL_ROW_INTS = 8
 
 
 def kinds() -> dict:
@@ -99,6 +106,24 @@ def default_name(sc, table: str, i: int) -> str:
     kind = _kind_of(spec)
     k = sum(1 for s in specs[:i + 1] if _kind_of(s) == kind)
     return f"{kind}{k}"
+
+
+def _aux_of(spec, name: str) -> tuple:
+    """The auxiliary states the load ``spec`` named ``name`` declares (its module's aux_states)."""
+    fn = getattr(kinds()[_kind_of(spec)][0], "aux_states", None)
+    return tuple(fn(spec, name)) if fn is not None else ()
+
+
+def aux_states(sc) -> tuple:
+    """Every auxiliary state of ``sc``'s loads, in load order ([[environment]] then [[actuators]]):
+    the ``aux`` block of its state layout (empty without such loads)."""
+    out = []
+    descs = tuple(cls for _, cls in kinds().values())
+    for table in TABLES:
+        for i, spec in enumerate(getattr(sc, table, ())):
+            if isinstance(spec, descs):       # anything else is reported by check_in
+                out += _aux_of(spec, default_name(sc, table, i))
+    return tuple(out)
 
 
 def describe_loads(sc) -> str:
@@ -164,6 +189,43 @@ class Environment:
         [s], sorted: the integration restarts there."""
         return sorted({float(t) for ld in self.loads if hasattr(ld.spec, "breaks") for t in ld.spec.breaks()
                        if 0.0 < t < stop_time})
+
+    @property
+    def n_aux(self) -> int:
+        """The auxiliary states of the loads (the model layout's aux block)."""
+        return self.model.layout.n_aux
+
+    def _aux_eval(self, what: str, t: float, x: np.ndarray, orbit, u) -> np.ndarray:
+        """Per load with states, its module's ``aux_<what>``, into the layout's aux order."""
+        lay = self.model.layout
+        u = self.inputs_at(t) if u is None else np.asarray(u, float)
+        ctx = context(self.model, t, x, orbit)
+        out = np.zeros(lay.size)
+        for i, ld in enumerate(self.loads):
+            if ld.aux is not None:
+                out[ld.aux] = getattr(kinds()[ld.kind][0], f"aux_{what}")(ld, ctx, self.inputs_of(u, i))
+        return out[lay.aux]
+
+    def aux_derivative(self, t: float, x: np.ndarray, orbit, u: Optional[np.ndarray] = None) -> np.ndarray:
+        """Reference derivative (n_aux,) of the loads' auxiliary states x[layout.aux] at (t [s], x)."""
+        return self._aux_eval("derivative", t, x, orbit, u)
+
+    def aux_initial(self, x: np.ndarray, orbit, t: float = 0.0) -> np.ndarray:
+        """The auxiliary states (n_aux,) at the start t [s] of a run from state x (attitude etc.)."""
+        return self._aux_eval("initial", t, x, orbit, None)
+
+    def reference_derivative(self, t: float, x: np.ndarray, orbit, u: Optional[np.ndarray] = None) -> np.ndarray:
+        """dx/dt of the Python reference with these loads: eom.derivative with the loads' torque
+        and generalized forces as inputs, and the loads' auxiliary derivatives (what fc_rhs with
+        the loads attached computes)."""
+        from ..dynamics import eom
+
+        tau, Q = self.generalized_force(t, x, orbit, u)
+        _, thd, _, _, n2 = orbit.state_scalar(t)
+        lay = self.model.layout
+        xd, _ = eom.derivative(self.model, t, x, eom.Inputs(tau, Q, np.zeros(lay.n_wheels)), thd, n2)
+        xd[lay.aux] = self.aux_derivative(t, x, orbit, u)
+        return xd
 
     def generalized_force(self, t: float, x: np.ndarray, orbit, u: Optional[np.ndarray] = None):
         """Reference evaluation: (tau_cm (3,) [N m] about the CM in B, Q (n,)) of every load at
@@ -240,10 +302,11 @@ class Environment:
             dv.extend(fac.tolist())
             off_p = len(dv)
             dv.extend(np.asarray(ld.par, float).tolist())
+            a = ld.aux if ld.aux is not None else slice(self.model.layout.aux.start, self.model.layout.aux.start)
             rows.append([kind_index(ld.kind), ld.facets.count if ld.facets is not None else 0, off_f,
-                         len(ld.par), off_p, self.offsets[i]])
+                         len(ld.par), off_p, self.offsets[i], a.stop - a.start, a.start - self.model.layout.aux.start])
         n_ints = FL_HEADER_INTS + FL_ROW_INTS * len(rows)
-        head = [FL_MAGIC, FL_VERSION, FL_HEADER_INTS, n_ints, len(dv), n, len(self.loads), self.n_inputs]
+        head = [FL_MAGIC, FL_VERSION, FL_HEADER_INTS, n_ints, len(dv), n, len(self.loads), self.n_inputs, self.n_aux]
         iv = np.array(head + [v for r in rows for v in r], np.int32)
         return iv, np.array(dv, float)
 
@@ -271,6 +334,12 @@ def resolve(model, environment=None, actuators=None) -> Optional[Environment]:
         name = default_name(sc2, table, i)
         mod = kinds()[_kind_of(spec)][0]
         ld = mod.resolve(spec, model, probes, name)
+        if _aux_of(spec, name):
+            declared = [a.name for a in _aux_of(spec, name)]
+            if [a.name for a in model.layout.aux_states if a.load == name] != declared:
+                raise ValueError(f"{table}[{i}] {ld.kind} {name!r} has the states {', '.join(declared)}, which the "
+                                 "model's state layout does not hold: build the model with this load on its spacecraft")
+            ld = dataclasses.replace(ld, aux=model.layout.aux_slice(name))
         offsets.append(len(names))
         names += [f"{name}.{v}" for v in ld.inputs]
         defaults += list(ld.defaults)
@@ -278,10 +347,19 @@ def resolve(model, environment=None, actuators=None) -> Optional[Environment]:
     return Environment(model, tuple(loads), tuple(names), tuple(offsets), np.array(defaults, float))
 
 
+def aux_initial(model, orbit, x: np.ndarray) -> np.ndarray:
+    """The initial auxiliary states (n_aux,) of ``model``'s loads for a run from state x at t = 0
+    (empty without such loads)."""
+    if not model.layout.n_aux:
+        return np.zeros(0)
+    return resolve(model).aux_initial(x, orbit)
+
+
 def refuse_in_fmu(sc, file: str = "") -> None:
     """ConfigError naming ``file`` and the key of what an FMU cannot honour: a thruster's or CMG's
     schedule ``on`` (an FMU takes the throttle and the gimbal motion as inputs, and a schedule
-    accepted there must not be silently dropped).  The environment and actuator loads themselves
+    accepted there must not be silently dropped), and a load with auxiliary states (a thermal
+    ``lag``, a thruster's ``delta_v``: the FMUs' state vectors do not carry them yet).  The environment and actuator loads themselves
     are in both FMU kinds (their inputs and main parameters are FMU variables:
     :meth:`Environment.fmu_inputs`), and so are the time-table ``[[loads]]`` (added to the torque
     and force inputs)."""
@@ -295,5 +373,12 @@ def refuse_in_fmu(sc, file: str = "") -> None:
                                         "by flexfmu simulate only: in an FMU drive its inputs "
                                         f"{name}.{{{inputs}}} from the master instead, or remove 'on' to build "
                                         "an FMU", file or None))
+            key = "lag" if _kind_of(spec) == "thermal" else "delta_v"
+            if _aux_of(spec, default_name(sc, table, i)):
+                name = default_name(sc, table, i)
+                problems.append(Problem(f"{table}[{i}].{key}", f"{_kind_of(spec)} {name!r} has auxiliary states "
+                                        f"({', '.join(a.name for a in _aux_of(spec, name))}), which FMUs do not "
+                                        f"carry: remove '{key}' to build an FMU (flexfmu simulate runs it)",
+                                        file or None))
     if problems:
         raise ConfigError(problems)

@@ -22,7 +22,7 @@ from typing import Optional
 
 import numpy as np
 
-from ..config.errors import Collector
+from ..problems import Collector
 from ..orbit import R_EARTH
 from .envbase import (Accumulator, Context, Probes, Resolved, eclipsed, finite,
                       surface_facets, surface_requests, number, surface_problems, unit, vec3)

@@ -12,7 +12,7 @@ force, per the coordinate's kind].  The history is one of
 - ``"pulse"``: ``value`` on [``start``, ``start + duration``), 0 elsewhere.
 
 Every description is validated at construction and raises one
-:class:`~flexfmu.config.errors.ConfigError` whose problems name the key.
+:class:`~flexfmu.problems.ConfigError` whose problems name the key.
 The simulation drivers restart their integrator at :meth:`Load.breaks` (every time
 where the load or its slope changes), so a piecewise-constant load is exactly held
 over each segment and a piecewise-linear one is smooth inside each segment.
@@ -25,7 +25,7 @@ from typing import Optional, Union
 
 import numpy as np
 
-from ..config.errors import Collector, ConfigError, Problem
+from ..problems import Collector, ConfigError, Problem
 
 SHAPES = ("table", "step", "pulse")
 INTERPOLATIONS = ("constant", "linear")

@@ -19,8 +19,20 @@ M_T = E alpha_T int T y dA = E I alpha_T T_m / r gives the thermal curvature
 
 directed away from the Sun (the lit side expands): kappa_vec = -kappa0 nu s_perp, with
 s_perp = s - (s . e1) e1 the Sun direction across the axis e1 (|s_perp| = cos(beta)) and nu
-the cylindrical shadow function.  Quasi-static: T_m follows the Sun at once (tau small
-against the attitude motion); the first-order lag of (H1) is not modelled.
+the cylindrical shadow function.  Quasi-static (the default): T_m follows the Sun at once
+(tau small against the attitude motion).
+
+With ``lag`` = tau [s] > 0 the first-order lag of (H1) is kept: (H1) is linear in T_m with a
+constant loss, so the curvature it drives obeys the same first-order law, component by
+component in B (the gradient is fixed in the tube, so in B):
+
+    d kappa_vec / dt = (kappa_qs(t) - kappa_vec) / tau,                               (H4)
+
+kappa_qs the quasi-static curvature of (H2) (attitude, Sun direction and eclipse at t), with
+kappa_vec(0) = kappa_qs(0) unless ``initial_curvature`` is given.  kappa_vec is the load's
+three auxiliary states '<name>.kappa_x/y/z' [1/m] (flexfmu.dynamics.layout, x[aux]), and (H3)
+uses it in place of kappa_qs.  The user computes tau = rho c h / (k h / r^2 + 4 eps sigma T^3)
+from the tube's density and specific heat (Thornton & Kim's thermal time constant).
 
 The strain energy 1/2 int EI (w'' - kappa)^2 ds gives, on each own bending coordinate p_k of
 the member (shape d_k f_k(s / L), tip-normalized),
@@ -40,14 +52,14 @@ from typing import Optional
 
 import numpy as np
 
-from ..config.errors import Collector
+from ..problems import Collector
 from ..orbit import R_EARTH
 from .envbase import Accumulator, Context, PointRequest, Probes, Resolved, check_member, eclipsed, finite, number, \
     unit, vec3
 
 KIND = "thermal"
 #: C parameter layout (c/loads/fl_thermal.c): kappa0, eclipse, shadow radius, e1[3], count,
-#: then per coordinate (index, d[3], g)
+#: then per coordinate (index, d[3], g), then the lag tau [s] (0: quasi-static)
 PAR = ("curvature", "eclipse", "shadow_radius", "e1_x", "e1_y", "e1_z", "count")
 INPUTS = ("sun_x", "sun_y", "sun_z")
 INPUT_META = {f"sun_{a}": ("1", f"direction to the Sun in the inertial frame N, {a} (any length; the zero vector: "
@@ -64,7 +76,9 @@ class ThermalBending:
     ``curvature`` kappa0 [1/m] at normal incidence, or the tube's ``absorptivity`` alpha_s,
     ``radius`` r [m], ``thickness`` h [m], ``conductivity`` k [W/(m K)], ``emissivity`` eps,
     mean ``temperature`` T [K], ``expansion`` alpha_T [1/K] and ``solar_flux`` S [W/m^2]
-    (eq. H1-H2).  ``sun`` the direction to the Sun in N, ``eclipse``/``shadow_radius`` as srp."""
+    (eq. H1-H2).  ``sun`` the direction to the Sun in N, ``eclipse``/``shadow_radius`` as srp.
+    ``lag`` tau [s] > 0: the curvature lags (eq. H4) from ``initial_curvature`` [1/m] (B, default
+    the quasi-static value at the start)."""
 
     member: str = ""
     name: str = ""
@@ -80,10 +94,19 @@ class ThermalBending:
     sun: tuple = (1.0, 0.0, 0.0)
     eclipse: bool = True
     shadow_radius: float = R_EARTH
+    lag: Optional[float] = None
+    initial_curvature: Optional[tuple] = None
 
     def __post_init__(self):
         c = Collector()
         given = [k for k in _PHYSICAL if getattr(self, k) is not None]
+        if self.lag is not None and number(c, "lag", self.lag, 0.0, strict=True, unit_text=" s"):
+            object.__setattr__(self, "lag", float(self.lag))
+        if self.initial_curvature is not None:
+            if self.lag is None:
+                c.add("initial_curvature", "needs 'lag': the quasi-static curvature has no state to start from")
+            else:
+                vec3(c, "initial_curvature", self.initial_curvature)
         if self.curvature is not None:
             number(c, "curvature", self.curvature, unit_text=" 1/m")
             for k in given:
@@ -120,6 +143,11 @@ class ThermalBending:
     def amplitude(self) -> float:
         """T_m* [K] at normal incidence (eq. H1, steady)."""
         return self.absorptivity * self.solar_flux / (2.0 * self._loss)
+
+    @property
+    def lagged(self) -> bool:
+        """True when the curvature lags the Sun (``lag`` given: eq. H4, three states)."""
+        return self.lag is not None
 
     def problems_in(self, sc, c: Collector) -> None:
         check_member(sc, c, self.member)
@@ -165,7 +193,33 @@ def resolve(spec: ThermalBending, model, probes: Probes, name: str) -> Resolved:
     par = [spec.kappa0, 1.0 if spec.eclipse else 0.0, spec.shadow_radius, *e1, float(len(rows))]
     for k, d, g in rows:
         par += [float(k), *d, g]
+    par.append(spec.lag if spec.lagged else 0.0)
     return Resolved(KIND, name, None, np.array(par), INPUTS, np.array(unit(spec.sun)), spec)
+
+
+def aux_states(spec: ThermalBending, name: str) -> tuple:
+    """The lagged curvature kappa_vec in B (eq. H4): three states '<name>.kappa_x/y/z' [1/m], none
+    when quasi-static.  Their size (tolerance scale) is kappa0."""
+    from ..dynamics.layout import AuxState
+
+    if not spec.lagged:
+        return ()
+    k0 = abs(spec.kappa0)
+    scale = k0 if 0.0 < k0 < float("inf") else 1.0
+    return tuple(AuxState(f"{name}.kappa_{a}", "1/m", f"thermal load {name}: lagged thermal curvature of "
+                          f"{spec.member}, body {a} (eq. H4, lag {spec.lag:g} s)", float(scale), name) for a in "xyz")
+
+
+def aux_initial(res: Resolved, ctx: Context, u: np.ndarray) -> np.ndarray:
+    """kappa_vec(0) [1/m] in B: ``initial_curvature``, else the quasi-static curvature at the start."""
+    if res.spec.initial_curvature is not None:
+        return np.array(res.spec.initial_curvature, float)
+    return curvature_B(res, ctx, u)
+
+
+def aux_derivative(res: Resolved, ctx: Context, u: np.ndarray) -> np.ndarray:
+    """d kappa_vec / dt [1/(m s)] of eq. (H4)."""
+    return (curvature_B(res, ctx, u) - ctx.x[res.aux]) / res.spec.lag
 
 
 def curvature_B(res: Resolved, ctx: Context, u: np.ndarray) -> np.ndarray:
@@ -183,8 +237,8 @@ def curvature_B(res: Resolved, ctx: Context, u: np.ndarray) -> np.ndarray:
 
 
 def apply(res: Resolved, ctx: Context, u: np.ndarray, acc: Accumulator) -> None:
-    """Add the generalized forces of eq. (H3)."""
-    kappa = curvature_B(res, ctx, u)
+    """Add the generalized forces of eq. (H3), with the lagged curvature (its states) if ``lag``."""
+    kappa = ctx.x[res.aux] if res.spec.lagged else curvature_B(res, ctx, u)
     count = int(res.par[6])
     for i in range(count):
         row = res.par[7 + 5 * i: 12 + 5 * i]

@@ -10,6 +10,15 @@ input replaces the schedule).  Through eqs. (L1, L2) the thruster gives the torq
 (rho - r_c) x F about the CM and the generalized forces Phi^T F - S^T F / M; the CM keeps its
 Keplerian orbit, so the velocity increment T u dt / M is not fed back into the orbit.
 
+With ``delta_v = true`` the thruster keeps the velocity change it has given the CM, in the
+inertial frame N (the perifocal frame of flexfmu.orbit; in free flight the inertial frame):
+
+    d(dv_N)/dt = C_NB F_B / M,   dv_N(0) = 0                                         (T2)
+
+M the total mass: three auxiliary states '<name>.dv_x/y/z' [m/s] (flexfmu.dynamics.layout,
+x[aux]) and outputs of the same names.  It is the velocity change an orbit propagator would
+apply; the orbit itself stays Keplerian.
+
 TOML: ``[[actuators]] kind = "thruster"`` with the keys of :class:`Thruster`.
 """
 from __future__ import annotations
@@ -18,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config.errors import Collector
+from ..problems import Collector
 from .envbase import Accumulator, Context, Facets, PointRequest, Probes, Resolved, check_member, number, unit, vec3
 
 KIND = "thruster"
@@ -34,7 +43,7 @@ class Thruster:
     """``thrust`` [N] at ``position`` [m] of ``member`` (its frame; default ``Bc``) along
     ``direction`` (member frame), ``throttle`` in [0, 1] while on, schedule ``on`` (pairs
     [t0, t1] [s], increasing, not overlapping; empty: always on).  ``name``: its input's
-    prefix (default thruster<i>)."""
+    prefix (default thruster<i>).  ``delta_v``: keep the accumulated velocity change (eq. T2)."""
 
     thrust: float = 0.0
     name: str = ""
@@ -43,6 +52,7 @@ class Thruster:
     direction: tuple = (1.0, 0.0, 0.0)
     throttle: float = 1.0
     on: tuple = ()
+    delta_v: bool = False
 
     def __post_init__(self):
         c = Collector()
@@ -51,6 +61,7 @@ class Thruster:
         vec3(c, "direction", self.direction, nonzero=True)
         number(c, "throttle", self.throttle, 0.0, high=1.0)
         c.check(isinstance(self.name, str), "name", f"must be a string, got {self.name!r}")
+        c.check(isinstance(self.delta_v, bool), "delta_v", f"must be true or false, got {self.delta_v!r}")
         self._check_schedule(c)
         c.raise_if_any()
         object.__setattr__(self, "on", tuple((float(a), float(b)) for a, b in self.on))
@@ -105,6 +116,31 @@ def resolve(spec: Thruster, model, probes: Probes, name: str) -> Resolved:
     # one facet: the direction rides in the normal slot, the thrust in the area slot
     facets = Facets(rho0[None], Phi[None], np.array([float(spec.thrust)]), d_B[None])
     return Resolved(KIND, name, facets, np.zeros(0), INPUTS, np.array([spec.throttle_at(0.0)]), spec)
+
+
+#: the size of a delta-v state (its absolute tolerance is atol x this) [m/s]
+DV_SCALE = 1e-3
+
+
+def aux_states(spec: Thruster, name: str) -> tuple:
+    """The accumulated delta-v in N (eq. T2): '<name>.dv_x/y/z' [m/s] with ``delta_v``, else none."""
+    from ..dynamics.layout import AuxState
+
+    if not spec.delta_v:
+        return ()
+    return tuple(AuxState(f"{name}.dv_{a}", "m/s", f"thruster {name}: accumulated velocity change of the centre of "
+                          f"mass, inertial {a} (eq. T2; not fed back into the Keplerian orbit)", DV_SCALE, name)
+                 for a in "xyz")
+
+
+def aux_initial(res: Resolved, ctx: Context, u: np.ndarray) -> np.ndarray:
+    return np.zeros(3)
+
+
+def aux_derivative(res: Resolved, ctx: Context, u: np.ndarray) -> np.ndarray:
+    """d(dv_N)/dt = C_NB F_B / M [m/s^2] (eq. T2)."""
+    f = res.facets
+    return ctx.C_BN.T @ (f.area[0] * float(u[0]) * f.normal[0]) / ctx.M
 
 
 def apply(res: Resolved, ctx: Context, u: np.ndarray, acc: Accumulator) -> None:

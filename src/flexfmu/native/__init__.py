@@ -259,7 +259,10 @@ class Core:
             raise ValueError(f"Core: the block describes n = {h['n']}, {h['n_wheels']} wheels, {h['n_dep']} deploying "
                              f"members; the model has {lay.n}, {lay.n_wheels}, {len(model.deploying)}")
         self.n, self.n_wheels, self.n_dep = h["n"], h["n_wheels"], h["n_dep"]
-        self.size = 7 + 2 * self.n + self.n_wheels
+        self.n_aux = h["n_aux"]               # the loads' auxiliary states (layout.aux), last
+        if self.n_aux != lay.n_aux:
+            raise ValueError(f"Core: the block describes {self.n_aux} auxiliary states, the model has {lay.n_aux}")
+        self.size = 7 + 2 * self.n + self.n_wheels + self.n_aux
         self._work_buf = np.zeros(max(1, lib.fc_work_doubles(self._m)))
         self._work = _Work(self._work_buf.ctypes.data, self._work_buf.size)
         self._x = np.zeros(self.size)

@@ -34,13 +34,13 @@ import numpy as np
 from ..dynamics.structure import SystemModel
 
 MAGIC = 0x43584C46
-VERSION = 3
+VERSION = 4
 
 HEADER_FIELDS = (
     "magic", "version", "header_ints", "n_ints", "n_doubles", "n", "n_wheels", "n_points", "n_groups", "n_dep",
     "gravity", "k_max", "off_groups_i", "off_deps_i", "off_wheel_mode_i", "off_mass", "off_Ic", "off_K", "off_D",
     "off_S_rigid", "off_P_rigid", "off_wheel_axes", "off_wheel_J", "n_outputs", "n_tips", "off_tips", "n_lens",
-    "off_lens_i", "off_lens", "n_probes", "probes_H", "off_probes_i", "n_u", "n_joint", "off_joint_i",
+    "off_lens_i", "off_lens", "n_probes", "probes_H", "off_probes_i", "n_u", "n_joint", "off_joint_i", "n_aux",
 )
 GROUP_FIELDS = ("kind", "k", "N", "member", "off_loc_i", "off_m", "off_r0", "off_A", "off_H", "off_xi", "off_dA",
                 "off_ddA", "off_G", "off_dG", "off_ddG", "off_mom", "nf", "n_psi", "n_beta", "n_pairs", "off_feat_i",
@@ -408,6 +408,7 @@ def pack(model: SystemModel, gram: bool = True) -> Block:
     head["off_wheel_mode_i"] = ar.i(np.asarray(model.wheel_torque_mode, bool).reshape(nw).astype(np.int64))
     joints = np.asarray(getattr(model, "joints", ()), np.int64)      # hinges: tables over u (flexcore.h)
     head.update(n_u=n + joints.size, n_joint=joints.size, off_joint_i=ar.i(joints))
+    head["n_aux"] = lay.n_aux        # the loads' auxiliary states, last in x (their outputs last too)
     rows, summary = _static_rows(model, sgroups, ar, gram)
     deps = []
     if dms:

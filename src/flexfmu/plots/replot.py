@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import fnmatch
 import json
-import math
 from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
 
-from ..config.errors import ConfigError, Problem
+from ..problems import ConfigError, Problem
 from . import style
 
 #: most panels of variables.png
@@ -154,21 +153,3 @@ def replot(results: Path, out: Optional[Path] = None, variables: Sequence[str] =
 
     paths.append(write_report(out, info.title, report_summary, paths, ("results file", str(results.resolve()))))
     return paths
-
-
-def register(sub) -> None:
-    """The ``plot`` subcommand."""
-    pp = sub.add_parser("plot", help="replot a results file: libration, tips, modes, chosen variables, report")
-    pp.add_argument("results", help="results.csv of flexfmu simulate or flexfmu run")
-    pp.add_argument("--vars", nargs="+", default=(), metavar="NAME",
-                    help="columns to plot (names or shell patterns, e.g. 'sc.B*.tip'): also variables.png")
-    pp.add_argument("--out", default=None, metavar="DIR", help="where the plots go (default: <folder>-plots "
-                                                              "beside the results' folder)")
-    pp.set_defaults(func=cmd_plot)
-
-
-def cmd_plot(args) -> int:
-    paths = replot(Path(args.results), Path(args.out) if args.out else None, tuple(args.vars))
-    folder = paths[0].parent if paths else None
-    print(f"wrote {', '.join(p.name for p in paths)} in {folder}")
-    return 0

@@ -51,21 +51,6 @@ def description_text(source, overrides=()) -> Optional[tuple]:
     return f"spacecraft description ({p.name})", text
 
 
-def scenario_text(scenario) -> Optional[tuple]:
-    """(heading, text) of the scenario file, with its overrides as notes; else its TOML form."""
-    notes = "".join(f"# {k}: {v}\n" for k, v in getattr(scenario, "notes", ()) or ())
-    if scenario.file:
-        try:
-            return f"scenario ({Path(scenario.file).name})", Path(scenario.file).read_text(encoding="utf-8") + (
-                "\n# overrides:\n" + notes if notes else "")
-        except OSError:
-            pass
-    from ..config.toml_write import dumps
-    from ..cosim.scenario import scenario_to_dict
-
-    return "scenario", dumps(scenario_to_dict(scenario))
-
-
 def spacecraft_of(spec):
     """The Spacecraft description behind a scenario FMU instance ``spec`` of a built-in
     spacecraft FMU (sfu, pmc, ...) with its description overrides; None for other FMUs."""

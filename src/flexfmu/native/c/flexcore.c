@@ -181,7 +181,7 @@ int fc_model_init(fc_model *m, const int32_t *iv, int64_t n_ints, const double *
         return FC_ERR_BLOCK;
     }
     if (h->n < 0 || h->n_wheels < 0 || h->n_groups < 0 || h->n_dep < 0 || h->n_joint < 0 || h->n_joint > h->n ||
-        h->n_u != h->n + h->n_joint || h->k_max < 0 || h->k_max > h->n_u) {
+        h->n_u != h->n + h->n_joint || h->k_max < 0 || h->k_max > h->n_u || h->n_aux < 0) {
         snprintf(msg, sizeof msg,
                  "negative or inconsistent counts: n %d, n_wheels %d, n_groups %d, n_dep %d, k_max %d, n_u %d, n_joint %d",
                  h->n, h->n_wheels, h->n_groups, h->n_dep, h->k_max, h->n_u, h->n_joint);
@@ -220,8 +220,9 @@ int fc_model_init(fc_model *m, const int32_t *iv, int64_t n_ints, const double *
         check_range(&c, where, "off_data", row[2], 3 + 3 * k + (h->probes_H ? 3 * k * k : 0), ND, "double");
     }
     if (!c.failed && (h->n_tips < 0 || h->n_lens < 0 || h->n_probes < 0 ||
-                      h->n_outputs != 30 + 2 * h->n + h->n_tips + h->n_lens + 4 * h->n_probes + h->n_wheels)) {
-        snprintf(msg, sizeof msg, "n_outputs %d is not 30 + 2 n + n_tips + n_lens + 4 n_probes + n_wheels", h->n_outputs);
+                      h->n_outputs != 30 + 2 * h->n + h->n_tips + h->n_lens + 4 * h->n_probes + h->n_wheels + h->n_aux)) {
+        snprintf(msg, sizeof msg, "n_outputs %d is not 30 + 2 n + n_tips + n_lens + 4 n_probes + n_wheels + n_aux",
+                 h->n_outputs);
         fail(&c, msg);
     }
     for (int32_t i = 0; i < h->n_lens && !c.failed; i++) {
@@ -313,6 +314,7 @@ int fc_model_init(fc_model *m, const int32_t *iv, int64_t n_ints, const double *
     m->deps = deps;
     m->n = h->n;
     m->n_wheels = h->n_wheels;
+    m->n_aux = h->n_aux;
     m->n_groups = h->n_groups;
     m->n_dep = h->n_dep;
     m->k_max = h->k_max;
@@ -379,7 +381,7 @@ static int64_t carve(const fc_model *m, double *buf, fc_scratch *s) {
         TAKE(cg, 6 * nfe);
         TAKE(Yf, 8 * nfe);
     }
-    TAKE(xo, 7 + 2 * n + m->n_wheels);
+    TAKE(xo, 7 + 2 * n + m->n_wheels + m->n_aux);
     TAKE(zin, 3 + n + m->n_wheels);
     TAKE(jpi, 2 * nf);
     TAKE(jM, nf * nf);
@@ -1630,7 +1632,12 @@ static int rhs_core(const fc_model *m, double t, const double *x, const fc_input
     J[8] += trP;
     /* environment and actuator loads (loads/fl_loads.h): their torque about the CM out of A1, their
        generalized forces out of K p (both are subtracted below) */
-    if (u && u->env) fl_apply(u->env, n, t, x, rc, s.Sp, M, sm.A1, s.Kp);
+    {   /* the loads' auxiliary states: held (derivative 0) unless the loads give their derivatives */
+        const int na = m->n_aux;
+        double *aux_dot = na ? xdot + 7 + 2 * n + nw : 0;
+        for (int k = 0; k < na; k++) aux_dot[k] = 0.0;
+        if (u && u->env) fl_apply(u->env, n, t, x, rc, s.Sp, M, sm.A1, s.Kp, na, x + 7 + 2 * n + nw, aux_dot);
+    }
 
     double rw[3], rcSe[3], Icw[3], wIcw[3];
     cross(rc, sm.Se, rcSe);
@@ -1889,6 +1896,8 @@ int fc_outputs(const fc_model *m, double t, const double *x, const fc_inputs *u,
         i += 4 * np;
     }
     for (int k = 0; k < nw; k++) y[i++] = Om[k];
+    /* the loads' auxiliary states: the last n_aux outputs (dynamics/outputs.py group "aux") */
+    for (int k = 0; k < m->n_aux; k++) y[h->n_outputs - m->n_aux + k] = x[7 + 2 * n + nw + k];
     if (!dynamics) {
         put_nan(y + i, 8);
         return FC_OK;
@@ -2021,7 +2030,7 @@ int fc_momentum(const fc_model *m, double t, const double *x, const double *leng
 
 int fc_velocity_jump(const fc_model *m, double t, const double *x, const double *before, const double *after,
                      double *y, fc_work *work) {
-    const int n = m->n, nf = 3 + n, size = 7 + 2 * n + m->n_wheels;
+    const int n = m->n, nf = 3 + n, size = 7 + 2 * n + m->n_wheels + m->n_aux;     /* aux states: unchanged */
     fc_scratch s;
     int rc;
     if (!work || !work->buf || work->size < fc_work_doubles(m)) return FC_ERR_WORK;

@@ -74,7 +74,7 @@ extern "C" {
 #endif
 
 #define FC_MAGIC 0x43584C46      /* "FLXC" read as a little-endian int32 */
-#define FC_VERSION 3
+#define FC_VERSION 4
 
 enum { FC_GROUP_POINTS = 0, FC_GROUP_LINEAR = 1, FC_GROUP_DEPLOY = 2, FC_GROUP_GRAM = 3, FC_GROUP_DGRAM = 4 };
 
@@ -138,6 +138,10 @@ typedef struct fc_header {
     int32_t n_u;
     int32_t n_joint;
     int32_t off_joint_i;    /* n_joint ints: the hinge coordinates, indices into p */
+    /* auxiliary states of the loads (version 4): the last n_aux components of the state, after the wheels
+       (flexfmu/dynamics/layout.py aux); their derivatives come from the loads (fc_inputs.env; held without),
+       their values are the last n_aux outputs */
+    int32_t n_aux;
 } fc_header;
 
 /* One point group.  Per-point tables are point-major and contiguous:
@@ -211,7 +215,7 @@ enum {
     "header:magic,version,header_ints,n_ints,n_doubles,n,n_wheels,n_points,n_groups,n_dep,gravity,k_max," \
     "off_groups_i,off_deps_i,off_wheel_mode_i,off_mass,off_Ic,off_K,off_D,off_S_rigid,off_P_rigid," \
     "off_wheel_axes,off_wheel_J,n_outputs,n_tips,off_tips,n_lens,off_lens_i,off_lens,n_probes,probes_H,off_probes_i," \
-    "n_u,n_joint,off_joint_i;" \
+    "n_u,n_joint,off_joint_i,n_aux;" \
     "group:kind,k,N,member,off_loc_i,off_m,off_r0,off_A,off_H,off_xi,off_dA,off_ddA,off_G,off_dG,off_ddG,off_mom," \
     "nf,n_psi,n_beta,n_pairs,off_feat_i,off_psi_i,off_pairs_i;" \
     "dep:k,off_loc_i,has_profile,has_accel,off_par,off_Khat,off_Dhat;" \
@@ -227,6 +231,7 @@ typedef struct fc_model {
     int32_t n, n_wheels, n_groups, n_dep, k_max, gravity;
     int32_t nf_max, beta_max;   /* largest GRAM group: scratch sizes */
     double M;
+    int32_t n_aux;              /* the loads' auxiliary states: x has 7 + 2 n + n_wheels + n_aux components */
 } fc_model;
 
 /* Inputs of one evaluation (fc_rhs needs one; fc_outputs without dynamics accepts NULL). */
@@ -243,7 +248,7 @@ typedef struct fc_inputs {
  * the CM and their generalized forces once the CM rc and the modal first moments Sp are known. */
 struct fl_env;
 void fl_apply(const struct fl_env *env, int n, double t, const double *x, const double *rc, const double *Sp,
-              double M, double *A1, double *Kp);
+              double M, double *A1, double *Kp, int n_aux, const double *aux, double *aux_dot);
 
 /* Scratch memory of fc_rhs, carved from one caller-owned buffer (no allocation in the hot path). */
 typedef struct fc_work {
@@ -269,7 +274,7 @@ FC_API int64_t fc_work_doubles(const fc_model *m);
 /* (l, l_dot, l_ddot) [m, m/s, m/s^2] of every deploying member at t [s]: 3*n_dep doubles. */
 FC_API void fc_lengths(const fc_model *m, double t, double *lengths);
 
-/* dx/dt of x = [q_OB (4) | omega_BN_B (3) | p (n) | p_dot (n) | wheel speeds (n_w)] at time t [s],
+/* dx/dt of x = [q_OB (4) | omega_BN_B (3) | p (n) | p_dot (n) | wheel speeds (n_w) | aux (n_aux)] at time t [s],
  * theta_dot [rad/s] the orbital rate, n2 = mu / R^3 [1/s^2] (ignored without gravity).
  * x_dot[4:7] is omega_dot [rad/s^2].  Returns FC_OK, FC_ERR_SINGULAR or FC_ERR_WORK. */
 FC_API int fc_rhs(const fc_model *m, double t, const double *x, const fc_inputs *u, double theta_dot, double n2,

@@ -243,7 +243,7 @@ fp_prop *fp_create(const fc_model *m, double rtol, const double *atol, int64_t n
     p->n = m->n;
     p->nw = m->n_wheels;
     p->n_dep = m->n_dep;
-    p->size = 7 + 2 * m->n + m->n_wheels;
+    p->size = 7 + 2 * m->n + m->n_wheels + m->n_aux;     /* the loads' auxiliary states last */
     p->n_out = m->h->n_outputs;
     {
         const int64_t nw_doubles = fc_work_doubles(m);
@@ -334,6 +334,11 @@ int fp_set_loads(fp_prop *p, fl_env *env) {
     if (env && (!env->h || env->h->n != p->n)) {
         set_message(p->message, "fp_set_loads: the loads were not initialized (fl_init) for this model's %d "
                     "coordinates", p->n);
+        return FP_BAD_INPUT;
+    }
+    if (env && env->h->n_aux != p->m->n_aux) {
+        set_message(p->message, "fp_set_loads: the loads have %d auxiliary states, the model's state %d",
+                    (int)env->h->n_aux, (int)p->m->n_aux);
         return FP_BAD_INPUT;
     }
     if (env && p->have_orbit) {

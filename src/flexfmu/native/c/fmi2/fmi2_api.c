@@ -8,119 +8,47 @@
  * a set with one bad entry sets none.  The physics is ffm_instance.c's; this file maps
  * values, statuses and states.
  *
- * Logging: errors and discards always reach the host's logger; other messages when loggingOn
+ * Logging (../fmi_common/fmi_common.c, as the state names, the wrong-state message and the FMU
+ * states): errors and discards always reach the host's logger; other messages when loggingOn
  * and their category is enabled (fmi2SetDebugLogging; no categories = all).  Messages are
  * passed as "%s" arguments, never as format strings.
  */
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
 #include "ffm_instance.h"
+#include "ffm_wrap.h"
+#include "fmi_common.h"
 
 /* ------------------------------------------------------------------ log categories */
 static const char *const CATEGORY[] = {"logEvents", "logStatusWarning", "logStatusDiscard", "logStatusError",
                                        "logStatusFatal", "logAll"};
-#define N_CATEGORIES 6
-#define ALL_CATEGORIES ((1u << N_CATEGORIES) - 1u)
 
 typedef struct fmi2_inst {
     ffm_inst *s;
     char *name;
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
-    int logging_on;
-    unsigned categories;
+    fmic_logger log;
 } fmi2_inst;
 
-static unsigned category_bit(const char *category) {
-    for (int i = 0; i < N_CATEGORIES; i++)
-        if (strcmp(category, CATEGORY[i]) == 0) return 1u << i;
-    return 0;
+static void emit(const void *host, int status, const char *category, const char *message) {
+    const fmi2_inst *c = (const fmi2_inst *)host;
+    c->logger(c->env, c->name, (fmi2Status)status, category, "%s", message);
 }
 
-static void host_log(void *ctx, int status, int force, const char *category, const char *message) {
-    const fmi2_inst *c = (const fmi2_inst *)ctx;
-    const unsigned all = 1u << (N_CATEGORIES - 1);
-    if (!c->logger) return;
-    if (force || status >= fmi2Discard ||
-        (c->logging_on && (c->categories & (category_bit(category) | all))))
-        c->logger(c->env, c->name, (fmi2Status)status, category, "%s", message);
-}
-
-static fmi2Status say(const fmi2_inst *c, fmi2Status status, const char *message) {
-    const char *category = status >= fmi2Fatal ? "logStatusFatal" : status >= fmi2Error ? "logStatusError"
-                           : status >= fmi2Discard ? "logStatusDiscard" : "logStatusWarning";
-    host_log((void *)c, (int)status, 0, category, message);
-    return status;
-}
-
-static fmi2Status sayf(const fmi2_inst *c, fmi2Status status, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
-
-static fmi2Status sayf(const fmi2_inst *c, fmi2Status status, const char *fmt, ...) {
-    char buf[FFM_MESSAGE_SIZE + 256];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(buf, sizeof buf, fmt, ap);
-    va_end(ap);
-    return say(c, status, buf);
-}
-
-/* dst = a + b, cut to cap bytes (messages may be long; a cut one is still useful) */
-static void join(char *dst, size_t cap, const char *a, const char *b) {
-    size_t la = strlen(a), lb = strlen(b);
-    if (cap == 0) return;
-    if (la >= cap) la = cap - 1;
-    memmove(dst, a, la);
-    if (lb > cap - 1 - la) lb = cap - 1 - la;
-    memmove(dst + la, b, lb);
-    dst[la + lb] = '\0';
-}
+#define say(c, status, message) ((fmi2Status)fmic_say(&(c)->log, (status), (message)))
+#define sayf(c, status, ...) ((fmi2Status)fmic_sayf(&(c)->log, (status), __VA_ARGS__))
 
 /* ------------------------------------------------------------------ the state machine */
-static const char *phase_name(int phase) {
-    switch (phase) {
-    case FFM_ST_INSTANTIATED: return "Instantiated";
-    case FFM_ST_INIT: return "Initialization Mode";
-    case FFM_ST_STEP_COMPLETE: return "Step Complete";
-    case FFM_ST_STEP_FAILED: return "Step Failed";
-    case FFM_ST_EVENT: return "Event Mode";
-    case FFM_ST_CONT: return "Continuous-Time Mode";
-    case FFM_ST_TERMINATED: return "Terminated";
-    case FFM_ST_ERROR: return "Error";
-    default: return "unknown";
-    }
-}
-
 #define ALL_CS (FFM_ST_INSTANTIATED | FFM_ST_INIT | FFM_ST_STEP_COMPLETE | FFM_ST_STEP_FAILED | FFM_ST_TERMINATED | \
                 FFM_ST_ERROR)
 #define ALL_ME (FFM_ST_INSTANTIATED | FFM_ST_INIT | FFM_ST_EVENT | FFM_ST_CONT | FFM_ST_TERMINATED | FFM_ST_ERROR)
 #define GET_CS (FFM_ST_INIT | FFM_ST_STEP_COMPLETE | FFM_ST_STEP_FAILED | FFM_ST_TERMINATED | FFM_ST_ERROR)
 #define GET_ME (FFM_ST_INIT | FFM_ST_EVENT | FFM_ST_CONT | FFM_ST_TERMINATED | FFM_ST_ERROR)
-
-static fmi2Status wrong_state(const fmi2_inst *c, const char *function, int mask) {
-    const ffm_inst *s = c->s;
-    char allowed[256] = "";
-    int first = 1;
-    const int why = s->phase == FFM_ST_ERROR && s->error_cause[0];     /* the Error state says why */
-    for (int bit = FFM_ST_INSTANTIATED; bit <= FFM_ST_ERROR; bit <<= 1) {
-        if (!(mask & bit)) continue;
-        snprintf(allowed + strlen(allowed), sizeof allowed - strlen(allowed), "%s%s", first ? "" : ", ",
-                 phase_name(bit));
-        first = 0;
-    }
-    return sayf(c, fmi2Error, "%s refused: not allowed in state %s%s%s%s (FMI 2.0 %s allows it in: %s)", function,
-                phase_name(s->phase), why ? " (" : "", why ? s->error_cause : "", why ? ")" : "",
-                s->is_me ? "model exchange" : "co-simulation",
-                first ? "no state of this instance" : allowed);
-}
 
 /* the guard of every call on an instance: NULL, wrong state (masks for CS and ME) */
 #define GUARD(comp, function, mask_cs, mask_me) \
@@ -129,7 +57,7 @@ static fmi2Status wrong_state(const fmi2_inst *c, const char *function, int mask
     if (!c) return fmi2Error; \
     s = c->s; \
     if (!(s->phase & (s->is_me ? (mask_me) : (mask_cs)))) \
-        return wrong_state(c, #function, s->is_me ? (mask_me) : (mask_cs))
+        return (fmi2Status)ffm_wrong_state(&c->log, s, #function, 2, s->is_me ? (mask_me) : (mask_cs))
 
 #define NOT_NULL(p, function, what) \
     if (!(p)) return sayf(c, fmi2Error, "%s refused: %s is a NULL pointer", function, what)
@@ -156,10 +84,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         log_early(functions, instanceName, "fmi2Instantiate refused: instanceName is NULL");
         return NULL;
     }
-    if (!fmuGUID || strcmp(fmuGUID, ffm_model.guid) != 0) {
-        snprintf(msg, sizeof msg, "fmi2Instantiate refused: GUID %s is not this FMU's %s (%s): the host read the "
-                 "modelDescription.xml of another FMU", fmuGUID ? fmuGUID : "(NULL)", ffm_model.guid,
-                 ffm_model.model_identifier);
+    if (fmic_token_problem(msg, sizeof msg, "fmi2Instantiate", "GUID", fmuGUID, ffm_model.guid,
+                           ffm_model.model_identifier)) {
         log_early(functions, instanceName, msg);
         return NULL;
     }
@@ -179,9 +105,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     strcpy(c->name, instanceName);
     c->logger = functions->logger;
     c->env = functions->componentEnvironment;
-    c->logging_on = loggingOn != fmi2False;
-    c->categories = ALL_CATEGORIES;
-    c->s = ffm_new(&ffm_model, fmuType == fmi2ModelExchange, host_log, c, err, sizeof err);
+    fmic_logger_init(&c->log, c->logger ? emit : NULL, c, CATEGORY, 6, loggingOn != fmi2False);
+    c->s = ffm_new(&ffm_model, fmuType == fmi2ModelExchange, fmic_log, &c->log, err, sizeof err);
     if (!c->s) {
         snprintf(msg, sizeof msg, "fmi2Instantiate failed: %s", err);
         log_early(functions, instanceName, msg);
@@ -202,20 +127,10 @@ void fmi2FreeInstance(fmi2Component comp) {
 
 fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[]) {
-    unsigned mask = 0;
     GUARD(comp, fmi2SetDebugLogging, ALL_CS, ALL_ME);
-    if (nCategories > 0) NOT_NULL(categories, "fmi2SetDebugLogging", "categories");
-    for (size_t i = 0; i < nCategories; i++) {
-        const unsigned bit = categories[i] ? category_bit(categories[i]) : 0;
-        if (!bit)
-            return sayf(c, fmi2Error, "fmi2SetDebugLogging refused: unknown log category '%s' (this FMU's: logEvents, "
-                        "logStatusWarning, logStatusDiscard, logStatusError, logStatusFatal, logAll); nothing changed",
-                        categories[i] ? categories[i] : "(NULL)");
-        mask |= bit;
-    }
-    c->logging_on = loggingOn != fmi2False;
-    c->categories = nCategories ? mask : ALL_CATEGORIES;
-    return fmi2OK;
+    (void)s;
+    return (fmi2Status)fmic_set_debug_logging(&c->log, "fmi2SetDebugLogging", loggingOn != fmi2False, nCategories,
+                                              categories);
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined, fmi2Real tolerance,
@@ -239,38 +154,9 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component comp) {
     return fmi2OK;
 }
 
-/* "name = value" of every parameter that differs from its start value (the slave's note) */
-static void changed_parameters(const ffm_inst *s, char *buf, size_t cap) {
-    size_t len = 0;
-    buf[0] = '\0';
-    for (int k = 0; k < s->d->n_params; k++) {
-        const ffm_param *pp = s->d->params + k;
-        if (s->par[k] == pp->start || (isnan(s->par[k]) && isnan(pp->start))) continue;
-        if (pp->type == FFM_BOOLEAN)
-            snprintf(buf + len, cap - len, "%s%s = %s", len ? ", " : "", pp->name, s->par[k] != 0.0 ? "true" : "false");
-        else
-            snprintf(buf + len, cap - len, "%s%s = %.17g", len ? ", " : "", pp->name, s->par[k]);
-        len = strlen(buf);
-    }
-}
-
 fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
-    char changed[1024], msg[FFM_MESSAGE_SIZE];
     GUARD(comp, fmi2ExitInitializationMode, FFM_ST_INIT, FFM_ST_INIT);
-    if (ffm_initialize(s) != FFM_OK) {
-        changed_parameters(s, changed, sizeof changed);
-        snprintf(msg, sizeof msg, "initialization failed at t = %.9g s: ", s->t0);
-        join(msg, sizeof msg, msg, s->msg);
-        if (changed[0]) {
-            join(msg, sizeof msg, msg, "\nparameters set: ");
-            join(msg, sizeof msg, msg, changed);
-        }
-        join(s->error_cause, sizeof s->error_cause, "fmi2ExitInitializationMode returned fmi2Error: ", msg);
-        s->phase = FFM_ST_ERROR;
-        return say(c, fmi2Error, msg);
-    }
-    s->phase = s->is_me ? FFM_ST_EVENT : FFM_ST_STEP_COMPLETE;
-    return fmi2OK;
+    return (fmi2Status)ffm_exit_initialization(&c->log, s, "fmi2ExitInitializationMode", 2);
 }
 
 fmi2Status fmi2Terminate(fmi2Component comp) {
@@ -290,21 +176,12 @@ fmi2Status fmi2Reset(fmi2Component comp) {
 static const char *const TYPE_NAME[] = {"Real", "Boolean", "Integer", "String"};
 enum { T_REAL = 0, T_BOOLEAN = 1, T_INTEGER = 2, T_STRING = 3 };
 
-static const char *var_name(const ffm_desc *d, const ffm_var *v) {
-    switch (v->kind) {
-    case FFM_VAR_INPUT: return d->inputs[v->index].name;
-    case FFM_VAR_PARAM: return d->params[v->index].name;
-    case FFM_VAR_OUTPUT: return d->outputs[v->index].name;
-    case FFM_VAR_STATE: return d->state_names[v->index];
-    default: return d->deriv_names[v->index];
-    }
-}
+/* the core reads value references as uint32_t */
+typedef char vr_is_uint32[sizeof(fmi2ValueReference) == sizeof(uint32_t) ? 1 : -1];
 
 static int var_type(const ffm_desc *d, const ffm_var *v) {
     return v->kind == FFM_VAR_PARAM && d->params[v->index].type == FFM_BOOLEAN ? T_BOOLEAN : T_REAL;
 }
-
-static const char *article(const char *word) { return strchr("aeiouAEIOU", word[0]) ? "an" : "a"; }
 
 /* the variable of vr as type typ, or NULL with the reason in why */
 static const ffm_var *lookup(const fmi2_inst *c, const char *function, fmi2ValueReference vr, int typ, char *why,
@@ -318,58 +195,11 @@ static const ffm_var *lookup(const fmi2_inst *c, const char *function, fmi2Value
     v = d->vars + vr;
     if (var_type(d, v) != typ) {
         const char *t = TYPE_NAME[var_type(d, v)];
-        snprintf(why, cap, "%s: %s (value reference %u) is %s %s variable, not %s", function, var_name(d, v),
-                 (unsigned)vr, article(t), t, TYPE_NAME[typ]);
+        snprintf(why, cap, "%s: %s (value reference %u) is %s %s variable, not %s", function, ffm_var_name(d, v),
+                 (unsigned)vr, fmic_article(t), t, TYPE_NAME[typ]);
         return NULL;
     }
     return v;
-}
-
-/* append a problem ("; " separated) */
-static void add(char *buf, size_t cap, const char *text) {
-    size_t len = strlen(buf);
-    snprintf(buf + len, cap - len, "%s%s", len ? "; " : "", text);
-}
-
-/* why v cannot be set to value now, or NULL */
-static const char *set_problem(fmi2_inst *c, const char *function, const ffm_var *v, double value, char *why,
-                               size_t cap) {
-    ffm_inst *s = c->s;
-    const ffm_desc *d = s->d;
-    const char *name = var_name(d, v);
-    const int early = s->phase & (FFM_ST_INSTANTIATED | FFM_ST_INIT);
-    switch (v->kind) {
-    case FFM_VAR_OUTPUT:
-        snprintf(why, cap, "%s: %s is an output: it cannot be set", function, name);
-        return why;
-    case FFM_VAR_STATE:
-    case FFM_VAR_DERIV:
-        snprintf(why, cap, "%s: %s is a local variable (%s): it cannot be set%s", function, name,
-                 v->kind == FFM_VAR_STATE ? "a continuous state" : "a state derivative",
-                 v->kind == FFM_VAR_STATE ? " (model exchange: fmi2SetContinuousStates)" : "");
-        return why;
-    case FFM_VAR_INPUT:
-        if (s->is_me && !isfinite(value)) {     /* no doStep to refuse it at: refused here */
-            snprintf(why, cap, "%s: non-finite input %s = %g", function, name, value);
-            return why;
-        }
-        return NULL;
-    default: {
-        const ffm_param *pp = d->params + v->index;
-        if (early) return NULL;
-        if (!pp->tunable) {
-            snprintf(why, cap, "%s: parameter %s is fixed: it cannot be set after initialization (FMI 2.0 allows "
-                     "only inputs and tunable parameters then); %.17g not applied", function, name, value);
-            return why;
-        }
-        if (s->phase == FFM_ST_CONT) {
-            snprintf(why, cap, "%s: parameter %s cannot be set in Continuous-Time Mode (FMI 2.0 allows only "
-                     "continuous inputs there; set it in Event Mode)", function, name);
-            return why;
-        }
-        return NULL;
-    }
-    }
 }
 
 /* value i of a host array of fmi2Real (T_REAL) or fmi2Boolean (T_BOOLEAN) */
@@ -386,26 +216,16 @@ static fmi2Status set_values(fmi2_inst *c, const char *function, const fmi2Value
     for (size_t i = 0; i < nvr; i++) {
         const ffm_var *v = lookup(c, function, vr[i], typ, why, sizeof why);
         if (v) {
-            const char *p = set_problem(c, function, v, value_at(values, typ, i), why, sizeof why);
-            if (p) add(problems, sizeof problems, p);
+            const char *p = ffm_set_problem(s, 2, function, v, value_at(values, typ, i), why, sizeof why);
+            if (p) fmic_add(problems, sizeof problems, p);
         } else {
-            add(problems, sizeof problems, why);
+            fmic_add(problems, sizeof problems, why);
         }
     }
     if (problems[0]) return sayf(c, fmi2Error, "%s; nothing set", problems);
-    for (size_t i = 0; i < nvr; i++) {
-        const ffm_var *v = s->d->vars + vr[i];
-        const double x = value_at(values, typ, i);
-        if (v->kind == FFM_VAR_INPUT) {
-            s->u[v->index] = x;
-        } else if (s->phase & (FFM_ST_INSTANTIATED | FFM_ST_INIT)) {
-            s->par[v->index] = x;
-        } else if (ffm_set_tunable(s, v->index, x) != FFM_OK) {
-            return sayf(c, fmi2Error, "%s: %s", function, s->msg);
-        }
-    }
-    s->preview_ok = 0;
-    if (s->is_me) ffm_invalidate(s);            /* co-simulation outputs refer to the last step's inputs */
+    for (size_t i = 0; i < nvr; i++)
+        if (ffm_apply(&c->log, s, function, s->d->vars + vr[i], value_at(values, typ, i)) != FMIC_OK) return fmi2Error;
+    ffm_values_changed(s);
     return fmi2OK;
 }
 
@@ -435,7 +255,7 @@ static fmi2Status refuse_all(fmi2_inst *c, const char *function, const fmi2Value
     char why[512], problems[FFM_MESSAGE_SIZE] = "";
     for (size_t i = 0; i < nvr; i++) {
         lookup(c, function, vr[i], typ, why, sizeof why);     /* no Integer or String variables: always a reason */
-        add(problems, sizeof problems, why);
+        fmic_add(problems, sizeof problems, why);
     }
     return nvr ? sayf(c, fmi2Error, "%s%s", problems, tail) : fmi2OK;
 }
@@ -450,40 +270,6 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
     return refuse_all(c, "fmi2SetString", vr, nvr, T_STRING, "; nothing set");
 }
 
-/* the value of v (its evaluation done by prepare_get) */
-static double value_of(const ffm_inst *s, const ffm_var *v) {
-    switch (v->kind) {
-    case FFM_VAR_INPUT: return s->u[v->index];
-    case FFM_VAR_PARAM: return s->par[v->index];
-    case FFM_VAR_OUTPUT: return s->y[v->index];
-    case FFM_VAR_STATE: return s->x[v->index];
-    default: return s->xdot[v->index];
-    }
-}
-
-/* evaluate what the requested variables need (once per call: the caches keep it) */
-static fmi2Status prepare_get(fmi2_inst *c, const fmi2ValueReference vr[], size_t nvr) {
-    ffm_inst *s = c->s;
-    int need_y = 0, need_full = 0, need_xdot = 0;
-    for (size_t i = 0; i < nvr; i++) {
-        const ffm_var *v;
-        if (vr[i] >= (fmi2ValueReference)s->d->n_vars) continue;
-        v = s->d->vars + vr[i];
-        if (v->kind == FFM_VAR_OUTPUT) {
-            need_y = 1;
-            if (s->d->outputs[v->index].dynamic) need_full = 1;
-        }
-        if (v->kind == FFM_VAR_DERIV) need_xdot = 1;
-    }
-    if (s->phase == FFM_ST_INIT) ffm_preview(s);       /* the values of the current parameters */
-    if (need_y && ffm_outputs(s, need_full) != FFM_OK) return say(c, fmi2Error, s->msg);
-    if (need_xdot && ffm_derivatives(s) != FFM_OK) {
-        for (int i = 0; i < s->d->size; i++) s->xdot[i] = NAN;
-        return say(c, fmi2Discard, s->msg);
-    }
-    return fmi2OK;
-}
-
 fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     char why[512], problems[FFM_MESSAGE_SIZE] = "";
     fmi2Status st;
@@ -491,14 +277,14 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     if (nvr == 0) return fmi2OK;
     NOT_NULL(vr, "fmi2GetReal", "vr");
     NOT_NULL(value, "fmi2GetReal", "value");
-    st = prepare_get(c, vr, nvr);
+    st = (fmi2Status)ffm_prepare_get(&c->log, s, (const uint32_t *)vr, nvr);
     for (size_t i = 0; i < nvr; i++) {
         const ffm_var *v = lookup(c, "fmi2GetReal", vr[i], T_REAL, why, sizeof why);
         if (v) {
-            value[i] = value_of(s, v);
+            value[i] = ffm_value_of(s, v);
         } else {
             value[i] = NAN;
-            add(problems, sizeof problems, why);
+            fmic_add(problems, sizeof problems, why);
         }
     }
     if (problems[0]) return say(c, fmi2Error, problems);
@@ -517,7 +303,7 @@ fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
             value[i] = s->par[v->index] != 0.0 ? fmi2True : fmi2False;
         } else {
             value[i] = fmi2False;
-            add(problems, sizeof problems, why);
+            fmic_add(problems, sizeof problems, why);
         }
     }
     return problems[0] ? say(c, fmi2Error, problems) : fmi2OK;
@@ -543,86 +329,37 @@ fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size
     return refuse_all(c, "fmi2GetString", vr, nvr, T_STRING, "");
 }
 
-/* ------------------------------------------------------------------ FMU states */
-/* a state this FMU handed out has our header: the only kind it reads or frees */
-static const char *state_problem(fmi2_inst *c, fmi2FMUstate state) {
-    return ffm_snapshot_problem(c->s, state, ffm_snapshot_size(c->s), 1);
-}
-
+/* ------------------------------------------------------------------ FMU states (fmi_common.c) */
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate) {
-    void *buf;
     GUARD(comp, fmi2GetFMUstate, ALL_CS, ALL_ME);
-    NOT_NULL(FMUstate, "fmi2GetFMUstate", "the FMUstate pointer");
-    /* an earlier state of this FMU is overwritten in place (FMI 2.0 allows it) */
-    buf = (*FMUstate && !state_problem(c, *FMUstate)) ? *FMUstate : malloc(ffm_snapshot_size(s));
-    if (!buf) return say(c, fmi2Error, "fmi2GetFMUstate failed: out of memory");
-    ffm_snapshot(s, buf);
-    *FMUstate = buf;
-    return fmi2OK;
+    return (fmi2Status)fmic_get_state(&c->log, 2, &ffm_state_ops, s, FMUstate);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate) {
-    const char *why;
     GUARD(comp, fmi2SetFMUstate, ALL_CS, ALL_ME);
     NOT_NULL(FMUstate, "fmi2SetFMUstate", "the FMU state");
-    why = state_problem(c, FMUstate);
-    if (why) return sayf(c, fmi2Error, "fmi2SetFMUstate refused: %s; the instance is unchanged", why);
-    if (ffm_restore(s, FMUstate) != FFM_OK) {
-        join(s->error_cause, sizeof s->error_cause, "fmi2SetFMUstate returned fmi2Error: ", s->msg);
-        s->phase = FFM_ST_ERROR;
-        return sayf(c, fmi2Error, "fmi2SetFMUstate failed: %s", s->msg);
-    }
-    return fmi2OK;
+    return (fmi2Status)fmic_set_state(&c->log, 2, &ffm_state_ops, s, FMUstate);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate) {
-    const char *why;
     GUARD(comp, fmi2FreeFMUstate, ALL_CS, ALL_ME);
-    if (!FMUstate || !*FMUstate) return fmi2OK;
-    why = state_problem(c, *FMUstate);
-    if (why) return sayf(c, fmi2Error, "fmi2FreeFMUstate refused: %s; not freed", why);
-    free(*FMUstate);
-    *FMUstate = NULL;
-    return fmi2OK;
+    return (fmi2Status)fmic_free_state(&c->log, 2, &ffm_state_ops, s, FMUstate);
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate FMUstate, size_t *size) {
-    const char *why;
     GUARD(comp, fmi2SerializedFMUstateSize, ALL_CS, ALL_ME);
-    NOT_NULL(size, "fmi2SerializedFMUstateSize", "size");
-    why = state_problem(c, FMUstate);
-    if (why) return sayf(c, fmi2Error, "fmi2SerializedFMUstateSize refused: %s", why);
-    *size = ffm_snapshot_size(s);
-    return fmi2OK;
+    return (fmi2Status)fmic_state_size(&c->log, 2, &ffm_state_ops, s, FMUstate, size);
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
-    const char *why;
     GUARD(comp, fmi2SerializeFMUstate, ALL_CS, ALL_ME);
-    NOT_NULL(serializedState, "fmi2SerializeFMUstate", "the buffer");
-    why = state_problem(c, FMUstate);
-    if (why) return sayf(c, fmi2Error, "fmi2SerializeFMUstate refused: %s", why);
-    if (size < ffm_snapshot_size(s))
-        return sayf(c, fmi2Error, "fmi2SerializeFMUstate refused: the buffer has %zu bytes, the state %zu "
-                    "(fmi2SerializedFMUstateSize)", size, ffm_snapshot_size(s));
-    memcpy(serializedState, FMUstate, ffm_snapshot_size(s));
-    return fmi2OK;
+    return (fmi2Status)fmic_serialize_state(&c->log, 2, &ffm_state_ops, s, FMUstate, serializedState, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
-    const char *why;
-    void *buf;
     GUARD(comp, fmi2DeSerializeFMUstate, ALL_CS, ALL_ME);
-    NOT_NULL(FMUstate, "fmi2DeSerializeFMUstate", "the FMUstate pointer");
-    NOT_NULL(serializedState, "fmi2DeSerializeFMUstate", "the serialized state");
-    why = ffm_snapshot_problem(s, serializedState, size, 1);
-    if (why) return sayf(c, fmi2Error, "fmi2DeSerializeFMUstate refused: %s", why);
-    buf = malloc(size);
-    if (!buf) return say(c, fmi2Error, "fmi2DeSerializeFMUstate failed: out of memory");
-    memcpy(buf, serializedState, size);
-    *FMUstate = buf;
-    return fmi2OK;
+    return (fmi2Status)fmic_deserialize_state(&c->log, 2, &ffm_state_ops, s, serializedState, size, FMUstate);
 }
 
 /* ------------------------------------------------------------------ directional derivatives */
@@ -647,7 +384,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
         if (!v) return sayf(c, fmi2Error, "%s", why);
         if (v->kind != FFM_VAR_DERIV && v->kind != FFM_VAR_OUTPUT && v->kind != FFM_VAR_STATE)
             return sayf(c, fmi2Error, "fmi2GetDirectionalDerivative refused: unknown %s is %s; the unknowns are "
-                        "outputs, state derivatives and states", var_name(s->d, v),
+                        "outputs, state derivatives and states", ffm_var_name(s->d, v),
                         v->kind == FFM_VAR_INPUT ? "an input" : "a parameter");
         unknown[i] = *v;
     }
@@ -656,10 +393,10 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
         if (!v) return sayf(c, fmi2Error, "%s", why);
         if (v->kind != FFM_VAR_STATE && v->kind != FFM_VAR_INPUT)
             return sayf(c, fmi2Error, "fmi2GetDirectionalDerivative refused: known %s is not a state or an input (the "
-                        "knowns are the continuous states and the inputs)", var_name(s->d, v));
+                        "knowns are the continuous states and the inputs)", ffm_var_name(s->d, v));
         if (!isfinite(dvKnown[j]))
             return sayf(c, fmi2Error, "fmi2GetDirectionalDerivative refused: dvKnown[%zu] (%s) = %g is not finite", j,
-                        var_name(s->d, v), dvKnown[j]);
+                        ffm_var_name(s->d, v), dvKnown[j]);
         known[j] = *v;
     }
     if (s->phase == FFM_ST_INIT) ffm_preview(s);
@@ -669,29 +406,6 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
 }
 
 /* ------------------------------------------------------------------ co-simulation */
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
-                                       const fmi2Integer order[], const fmi2Real value[]) {
-    GUARD(comp, fmi2SetRealInputDerivatives, FFM_ST_INSTANTIATED | FFM_ST_INIT | FFM_ST_STEP_COMPLETE, 0);
-    (void)vr;
-    (void)order;
-    (void)value;
-    if (nvr == 0) return fmi2OK;
-    return say(c, fmi2Error, "fmi2SetRealInputDerivatives refused: this FMU holds its inputs constant over a step "
-               "(canInterpolateInputs = false)");
-}
-
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
-                                        const fmi2Integer order[], fmi2Real value[]) {
-    GUARD(comp, fmi2GetRealOutputDerivatives,
-          FFM_ST_STEP_COMPLETE | FFM_ST_STEP_FAILED | FFM_ST_TERMINATED | FFM_ST_ERROR, 0);
-    (void)vr;
-    (void)order;
-    for (size_t i = 0; value && i < nvr; i++) value[i] = 0.0;
-    if (nvr == 0) return fmi2OK;
-    return say(c, fmi2Error, "fmi2GetRealOutputDerivatives refused: this FMU provides no output derivatives "
-               "(maxOutputDerivativeOrder = 0)");
-}
-
 fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     int rc;
@@ -707,53 +421,18 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
     return say(c, fmi2Error, s->msg);
 }
 
-fmi2Status fmi2CancelStep(fmi2Component comp) {
-    GUARD(comp, fmi2CancelStep, 0, 0);
-    return fmi2Error;           /* unreachable: no state allows it (doStep is synchronous) */
-}
-
-#define STATUS_MASK (FFM_ST_STEP_COMPLETE | FFM_ST_STEP_FAILED | FFM_ST_TERMINATED)
-
-fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind kind, fmi2Status *value) {
-    GUARD(comp, fmi2GetStatus, STATUS_MASK, 0);
-    (void)value;
-    return sayf(c, fmi2Discard, "fmi2GetStatus: status kind %d is not provided (doStep is synchronous: "
-                "fmi2DoStepStatus has no pending step)", (int)kind);
-}
-
-fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind kind, fmi2Real *value) {
-    GUARD(comp, fmi2GetRealStatus, STATUS_MASK, 0);
-    NOT_NULL(value, "fmi2GetRealStatus", "value");
-    if (kind == fmi2LastSuccessfulTime) {
-        *value = s->t;          /* after a tumble: the step's end (the state the outputs show) */
-        return fmi2OK;
-    }
-    return sayf(c, fmi2Discard, "fmi2GetRealStatus: status kind %d is not a Real status (fmi2LastSuccessfulTime is)",
-                (int)kind);
-}
-
-fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind kind, fmi2Integer *value) {
-    GUARD(comp, fmi2GetIntegerStatus, STATUS_MASK, 0);
-    (void)value;
-    return sayf(c, fmi2Discard, "fmi2GetIntegerStatus: status kind %d is not provided", (int)kind);
-}
-
-fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind kind, fmi2Boolean *value) {
-    GUARD(comp, fmi2GetBooleanStatus, STATUS_MASK, 0);
-    NOT_NULL(value, "fmi2GetBooleanStatus", "value");
-    if (kind == fmi2Terminated) {
-        *value = s->phase == FFM_ST_STEP_FAILED ? fmi2True : fmi2False;   /* a discarded step ends the run */
-        return fmi2OK;
-    }
-    return sayf(c, fmi2Discard, "fmi2GetBooleanStatus: status kind %d is not a Boolean status (fmi2Terminated is)",
-                (int)kind);
-}
-
-fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind kind, fmi2String *value) {
-    GUARD(comp, fmi2GetStringStatus, STATUS_MASK, 0);
-    (void)value;
-    return sayf(c, fmi2Discard, "fmi2GetStringStatus: status kind %d is not provided", (int)kind);
-}
+/* derivatives, fmi2CancelStep and the status functions (fmi2_cosim.h) */
+#define FMI2_COSIM_MASK_INPUT_DERIVATIVES (FFM_ST_INSTANTIATED | FFM_ST_INIT | FFM_ST_STEP_COMPLETE)
+#define FMI2_COSIM_MASK_OUTPUT_DERIVATIVES (FFM_ST_STEP_COMPLETE | FFM_ST_STEP_FAILED | FFM_ST_TERMINATED | FFM_ST_ERROR)
+#define FMI2_COSIM_MASK_NEVER 0
+#define FMI2_COSIM_MASK_STATUS (FFM_ST_STEP_COMPLETE | FFM_ST_STEP_FAILED | FFM_ST_TERMINATED)
+#define FMI2_COSIM_GUARD(fn, which) GUARD(comp, fn, FMI2_COSIM_MASK_##which, 0)
+#define FMI2_COSIM_LOG (&c->log)
+/* after a tumble: the step's end (the state the outputs show); a discarded step ends the run */
+#define FMI2_COSIM_TIME (s->t)
+#define FMI2_COSIM_TERMINATED (s->phase == FFM_ST_STEP_FAILED ? fmi2True : fmi2False)
+#include "fmi2_cosim.h"
+FMI2_COSIM_FUNCTIONS
 
 /* ------------------------------------------------------------------ model exchange */
 fmi2Status fmi2EnterEventMode(fmi2Component comp) {
@@ -768,7 +447,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *eventInfo) {
     GUARD(comp, fmi2NewDiscreteStates, 0, FFM_ST_EVENT);
     NOT_NULL(eventInfo, "fmi2NewDiscreteStates", "eventInfo");
     if (ffm_event_update(s, &changed, &terminate, &next_defined, &next) != FFM_OK) {
-        join(s->error_cause, sizeof s->error_cause, "fmi2NewDiscreteStates returned fmi2Error: ", s->msg);
+        fmic_join(s->error_cause, sizeof s->error_cause, "fmi2NewDiscreteStates returned fmi2Error: ", s->msg);
         s->phase = FFM_ST_ERROR;
         return say(c, fmi2Error, s->msg);
     }
@@ -800,68 +479,32 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component comp, fmi2Boolean noSetFMUS
 
 fmi2Status fmi2SetTime(fmi2Component comp, fmi2Real time) {
     GUARD(comp, fmi2SetTime, 0, FFM_ST_EVENT | FFM_ST_CONT);
-    if (!isfinite(time)) return sayf(c, fmi2Error, "fmi2SetTime refused: time = %g s is not finite", time);
-    if (time != s->t) {
-        s->t = time;
-        ffm_invalidate(s);
-    }
-    return fmi2OK;
-}
-
-static fmi2Status check_count(const fmi2_inst *c, const char *function, const char *what, size_t got, size_t want) {
-    if (got == want) return fmi2OK;
-    return sayf(c, fmi2Error, "%s refused: %s has %zu elements, this FMU has %zu", function, what, got, want);
+    return (fmi2Status)ffm_set_time(&c->log, s, "fmi2SetTime", time);
 }
 
 fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_t nx) {
     GUARD(comp, fmi2SetContinuousStates, 0, FFM_ST_CONT);
-    if (check_count(c, "fmi2SetContinuousStates", "x", nx, (size_t)s->d->size) != fmi2OK) return fmi2Error;
-    NOT_NULL(x, "fmi2SetContinuousStates", "x");
-    for (size_t i = 0; i < nx; i++)
-        if (!isfinite(x[i]))
-            return sayf(c, fmi2Discard, "fmi2SetContinuousStates: %s = %g is not finite at t = %.9g s; not set (try a "
-                        "smaller step)", s->d->state_names[i], x[i], s->t);
-    memcpy(s->x, x, sizeof(double) * nx);
-    ffm_invalidate(s);
-    return fmi2OK;
+    return (fmi2Status)ffm_set_states(&c->log, s, "fmi2SetContinuousStates", "x", x, nx);
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real derivatives[], size_t nx) {
     GUARD(comp, fmi2GetDerivatives, 0, FFM_ST_EVENT | FFM_ST_CONT | FFM_ST_TERMINATED | FFM_ST_ERROR);
-    if (check_count(c, "fmi2GetDerivatives", "derivatives", nx, (size_t)s->d->size) != fmi2OK) return fmi2Error;
-    NOT_NULL(derivatives, "fmi2GetDerivatives", "derivatives");
-    if (ffm_derivatives(s) != FFM_OK) {
-        for (size_t i = 0; i < nx; i++) derivatives[i] = NAN;
-        return say(c, fmi2Discard, s->msg);
-    }
-    memcpy(derivatives, s->xdot, sizeof(double) * nx);
-    return fmi2OK;
+    return (fmi2Status)ffm_get_derivatives(&c->log, s, "fmi2GetDerivatives", "derivatives", derivatives, nx);
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real eventIndicators[], size_t ni) {
     GUARD(comp, fmi2GetEventIndicators, 0, GET_ME);
-    if (check_count(c, "fmi2GetEventIndicators", "eventIndicators", ni, 1) != fmi2OK) return fmi2Error;
-    NOT_NULL(eventIndicators, "fmi2GetEventIndicators", "eventIndicators");
-    if (s->phase == FFM_ST_INIT) ffm_preview(s);
-    eventIndicators[0] = ffm_event_indicator(s);
-    return fmi2OK;
+    return (fmi2Status)ffm_get_indicators(&c->log, s, "fmi2GetEventIndicators", "eventIndicators", eventIndicators,
+                                          ni);
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx) {
     GUARD(comp, fmi2GetContinuousStates, 0, GET_ME);
-    if (check_count(c, "fmi2GetContinuousStates", "x", nx, (size_t)s->d->size) != fmi2OK) return fmi2Error;
-    NOT_NULL(x, "fmi2GetContinuousStates", "x");
-    if (s->phase == FFM_ST_INIT) ffm_preview(s);
-    memcpy(x, s->x, sizeof(double) * nx);
-    return fmi2OK;
+    return (fmi2Status)ffm_get_states(&c->log, s, "fmi2GetContinuousStates", "x", x, nx);
 }
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component comp, fmi2Real x_nominal[], size_t nx) {
     GUARD(comp, fmi2GetNominalsOfContinuousStates, 0,
           FFM_ST_INSTANTIATED | FFM_ST_EVENT | FFM_ST_CONT | FFM_ST_TERMINATED | FFM_ST_ERROR);
-    if (check_count(c, "fmi2GetNominalsOfContinuousStates", "x_nominal", nx, (size_t)s->d->size) != fmi2OK)
-        return fmi2Error;
-    NOT_NULL(x_nominal, "fmi2GetNominalsOfContinuousStates", "x_nominal");
-    memcpy(x_nominal, s->d->nominal, sizeof(double) * nx);
-    return fmi2OK;
+    return (fmi2Status)ffm_get_nominals(&c->log, s, "fmi2GetNominalsOfContinuousStates", "x_nominal", x_nominal, nx);
 }

@@ -21,93 +21,40 @@
  * nothing.  Bad value references, types and values are refused with the variable's name; a
  * set with one bad entry sets none.  Clocks, structural parameters, intermediate updates,
  * scheduled execution and event mode in co-simulation are not provided: their functions
- * refuse with a message that says so (an empty call returns fmi3OK).
+ * refuse with a message that says so (an empty call returns fmi3OK; fmi3_absent.h).  What every
+ * wrapper does alike (logging, state names, FMU states) is ../fmi_common/fmi_common.c's, what
+ * both spacecraft wrappers do alike ../fmi2/ffm_wrap.c's.
  */
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi3Functions.h"
 #include "ffm_instance.h"
+#include "ffm_wrap.h"
+#include "fmi_common.h"
 
 /* ------------------------------------------------------------------ log categories */
 static const char *const CATEGORY[] = {"logEvents", "logStatusWarning", "logStatusDiscard", "logStatusError",
                                        "logStatusFatal", "logAll"};
-#define N_CATEGORIES 6
-#define ALL_CATEGORIES ((1u << N_CATEGORIES) - 1u)
 
 typedef struct fmi3_inst {
     ffm_inst *s;
     fmi3LogMessageCallback logger;
     fmi3InstanceEnvironment env;
-    int logging_on;
-    unsigned categories;
+    fmic_logger log;
 } fmi3_inst;
 
-static unsigned category_bit(const char *category) {
-    for (int i = 0; i < N_CATEGORIES; i++)
-        if (strcmp(category, CATEGORY[i]) == 0) return 1u << i;
-    return 0;
+static void emit(const void *host, int status, const char *category, const char *message) {
+    const fmi3_inst *c = (const fmi3_inst *)host;
+    c->logger(c->env, (fmi3Status)status, category, message);
 }
 
-static void host_log(void *ctx, int status, int force, const char *category, const char *message) {
-    const fmi3_inst *c = (const fmi3_inst *)ctx;
-    const unsigned all = 1u << (N_CATEGORIES - 1);
-    if (!c->logger) return;
-    if (force || status >= fmi3Discard || (c->logging_on && (c->categories & (category_bit(category) | all))))
-        c->logger(c->env, (fmi3Status)status, category, message);
-}
-
-static fmi3Status say(const fmi3_inst *c, fmi3Status status, const char *message) {
-    const char *category = status >= fmi3Fatal ? "logStatusFatal" : status >= fmi3Error ? "logStatusError"
-                           : status >= fmi3Discard ? "logStatusDiscard" : "logStatusWarning";
-    host_log((void *)c, (int)status, 0, category, message);
-    return status;
-}
-
-static fmi3Status sayf(const fmi3_inst *c, fmi3Status status, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
-
-static fmi3Status sayf(const fmi3_inst *c, fmi3Status status, const char *fmt, ...) {
-    char buf[FFM_MESSAGE_SIZE + 256];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(buf, sizeof buf, fmt, ap);
-    va_end(ap);
-    return say(c, status, buf);
-}
-
-/* dst = a + b, cut to cap bytes */
-static void join(char *dst, size_t cap, const char *a, const char *b) {
-    size_t la = strlen(a), lb = strlen(b);
-    if (cap == 0) return;
-    if (la >= cap) la = cap - 1;
-    memmove(dst, a, la);
-    if (lb > cap - 1 - la) lb = cap - 1 - la;
-    memmove(dst + la, b, lb);
-    dst[la + lb] = '\0';
-}
+#define say(c, status, message) ((fmi3Status)fmic_say(&(c)->log, (status), (message)))
+#define sayf(c, status, ...) ((fmi3Status)fmic_sayf(&(c)->log, (status), __VA_ARGS__))
 
 /* ------------------------------------------------------------------ the state machine */
-static const char *phase_name(int phase) {
-    switch (phase) {
-    case FFM_ST_INSTANTIATED: return "Instantiated";
-    case FFM_ST_INIT: return "Initialization Mode";
-    case FFM_ST_STEP_COMPLETE: return "Step Mode";
-    case FFM_ST_STEP_FAILED: return "Step Mode (terminateSimulation requested)";
-    case FFM_ST_EVENT: return "Event Mode";
-    case FFM_ST_CONT: return "Continuous-Time Mode";
-    case FFM_ST_TERMINATED: return "Terminated";
-    case FFM_ST_ERROR: return "Error";
-    default: return "unknown";
-    }
-}
-
 #define STEP_MODE (FFM_ST_STEP_COMPLETE | FFM_ST_STEP_FAILED)
 #define ALL_CS (FFM_ST_INSTANTIATED | FFM_ST_INIT | STEP_MODE | FFM_ST_TERMINATED | FFM_ST_ERROR)
 #define ALL_ME (FFM_ST_INSTANTIATED | FFM_ST_INIT | FFM_ST_EVENT | FFM_ST_CONT | FFM_ST_TERMINATED | FFM_ST_ERROR)
@@ -118,29 +65,13 @@ static const char *phase_name(int phase) {
 #define STATE_CS ALL_CS
 #define STATE_ME ALL_ME
 
-static fmi3Status wrong_state(const fmi3_inst *c, const char *function, int mask) {
-    const ffm_inst *s = c->s;
-    char allowed[320] = "";
-    int first = 1;
-    const int why = s->phase == FFM_ST_ERROR && s->error_cause[0];
-    for (int bit = FFM_ST_INSTANTIATED; bit <= FFM_ST_ERROR; bit <<= 1) {
-        if (!(mask & bit)) continue;
-        snprintf(allowed + strlen(allowed), sizeof allowed - strlen(allowed), "%s%s", first ? "" : ", ",
-                 phase_name(bit));
-        first = 0;
-    }
-    return sayf(c, fmi3Error, "%s refused: not allowed in state %s%s%s%s (FMI 3.0 %s allows it in: %s)", function,
-                phase_name(s->phase), why ? " (" : "", why ? s->error_cause : "", why ? ")" : "",
-                s->is_me ? "model exchange" : "co-simulation", first ? "no state of this instance" : allowed);
-}
-
 #define GUARD(inst, function, mask_cs, mask_me) \
     fmi3_inst *c = (fmi3_inst *)(inst); \
     ffm_inst *s; \
     if (!c) return fmi3Error; \
     s = c->s; \
     if (!(s->phase & (s->is_me ? (mask_me) : (mask_cs)))) \
-        return wrong_state(c, #function, s->is_me ? (mask_me) : (mask_cs))
+        return (fmi3Status)ffm_wrong_state(&c->log, s, #function, 3, s->is_me ? (mask_me) : (mask_cs))
 
 #define NOT_NULL(p, function, what) \
     if (!(p)) return sayf(c, fmi3Error, "%s refused: %s is a NULL pointer", function, what)
@@ -167,10 +98,8 @@ static fmi3Instance instantiate(const char *function, fmi3String instanceName, f
         log_early(logger, env, msg);
         return NULL;
     }
-    if (!token || strcmp(token, ffm_model.guid) != 0) {
-        snprintf(msg, sizeof msg, "%s refused: instantiationToken %s is not this FMU's %s (%s): the host read the "
-                 "modelDescription.xml of another FMU", function, token ? token : "(NULL)", ffm_model.guid,
-                 ffm_model.model_identifier);
+    if (fmic_token_problem(msg, sizeof msg, function, "instantiationToken", token, ffm_model.guid,
+                           ffm_model.model_identifier)) {
         log_early(logger, env, msg);
         return NULL;
     }
@@ -182,9 +111,8 @@ static fmi3Instance instantiate(const char *function, fmi3String instanceName, f
     }
     c->logger = logger;
     c->env = env;
-    c->logging_on = loggingOn;
-    c->categories = ALL_CATEGORIES;
-    c->s = ffm_new(&ffm_model, is_me, host_log, c, err, sizeof err);
+    fmic_logger_init(&c->log, logger ? emit : NULL, c, CATEGORY, 6, loggingOn);
+    c->s = ffm_new(&ffm_model, is_me, fmic_log, &c->log, err, sizeof err);
     if (!c->s) {
         snprintf(msg, sizeof msg, "%s failed: %s", function, err);
         log_early(logger, env, msg);
@@ -260,20 +188,9 @@ void fmi3FreeInstance(fmi3Instance instance) {
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
                                const fmi3String categories[]) {
-    unsigned mask = 0;
     GUARD(instance, fmi3SetDebugLogging, ALL_CS, ALL_ME);
-    if (nCategories > 0) NOT_NULL(categories, "fmi3SetDebugLogging", "categories");
-    for (size_t i = 0; i < nCategories; i++) {
-        const unsigned bit = categories[i] ? category_bit(categories[i]) : 0;
-        if (!bit)
-            return sayf(c, fmi3Error, "fmi3SetDebugLogging refused: unknown log category '%s' (this FMU's: logEvents, "
-                        "logStatusWarning, logStatusDiscard, logStatusError, logStatusFatal, logAll); nothing changed",
-                        categories[i] ? categories[i] : "(NULL)");
-        mask |= bit;
-    }
-    c->logging_on = loggingOn;
-    c->categories = nCategories ? mask : ALL_CATEGORIES;
-    return fmi3OK;
+    (void)s;
+    return (fmi3Status)fmic_set_debug_logging(&c->log, "fmi3SetDebugLogging", loggingOn, nCategories, categories);
 }
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
@@ -291,38 +208,9 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     return fmi3OK;
 }
 
-/* "name = value" of every parameter that differs from its start value */
-static void changed_parameters(const ffm_inst *s, char *buf, size_t cap) {
-    size_t len = 0;
-    buf[0] = '\0';
-    for (int k = 0; k < s->d->n_params; k++) {
-        const ffm_param *pp = s->d->params + k;
-        if (s->par[k] == pp->start || (isnan(s->par[k]) && isnan(pp->start))) continue;
-        if (pp->type == FFM_BOOLEAN)
-            snprintf(buf + len, cap - len, "%s%s = %s", len ? ", " : "", pp->name, s->par[k] != 0.0 ? "true" : "false");
-        else
-            snprintf(buf + len, cap - len, "%s%s = %.17g", len ? ", " : "", pp->name, s->par[k]);
-        len = strlen(buf);
-    }
-}
-
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
-    char changed[1024], msg[FFM_MESSAGE_SIZE];
     GUARD(instance, fmi3ExitInitializationMode, FFM_ST_INIT, FFM_ST_INIT);
-    if (ffm_initialize(s) != FFM_OK) {
-        changed_parameters(s, changed, sizeof changed);
-        snprintf(msg, sizeof msg, "initialization failed at t = %.9g s: ", s->t0);
-        join(msg, sizeof msg, msg, s->msg);
-        if (changed[0]) {
-            join(msg, sizeof msg, msg, "\nparameters set: ");
-            join(msg, sizeof msg, msg, changed);
-        }
-        join(s->error_cause, sizeof s->error_cause, "fmi3ExitInitializationMode returned fmi3Error: ", msg);
-        s->phase = FFM_ST_ERROR;
-        return say(c, fmi3Error, msg);
-    }
-    s->phase = s->is_me ? FFM_ST_EVENT : FFM_ST_STEP_COMPLETE;
-    return fmi3OK;
+    return (fmi3Status)ffm_exit_initialization(&c->log, s, "fmi3ExitInitializationMode", 3);
 }
 
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
@@ -348,17 +236,9 @@ fmi3Status fmi3Reset(fmi3Instance instance) {
 enum { T_FLOAT64 = 0, T_BOOLEAN = 1, T_OTHER = 2 };
 
 static const char *var_name(const ffm_desc *d, fmi3ValueReference vr) {
-    const ffm_var *v;
     if (vr == VR_TIME(d)) return "time";
     if (vr == VR_MARGIN(d)) return "tumble_margin";
-    v = d->vars + vr;
-    switch (v->kind) {
-    case FFM_VAR_INPUT: return d->inputs[v->index].name;
-    case FFM_VAR_PARAM: return d->params[v->index].name;
-    case FFM_VAR_OUTPUT: return d->outputs[v->index].name;
-    case FFM_VAR_STATE: return d->state_names[v->index];
-    default: return d->deriv_names[v->index];
-    }
+    return ffm_var_name(d, d->vars + vr);
 }
 
 static int var_type(const ffm_desc *d, fmi3ValueReference vr) {
@@ -386,11 +266,6 @@ static int lookup(const fmi3_inst *c, const char *function, fmi3ValueReference v
     return 0;
 }
 
-static void add(char *buf, size_t cap, const char *text) {
-    size_t len = strlen(buf);
-    snprintf(buf + len, cap - len, "%s%s", len ? "; " : "", text);
-}
-
 /* every variable is a scalar: nValues must be nValueReferences */
 static fmi3Status check_values(const fmi3_inst *c, const char *function, size_t nvr, size_t nvalues) {
     if (nvr == nvalues) return fmi3OK;
@@ -401,50 +276,12 @@ static fmi3Status check_values(const fmi3_inst *c, const char *function, size_t 
 /* why vr cannot be set to value now, or NULL */
 static const char *set_problem(fmi3_inst *c, const char *function, fmi3ValueReference vr, double value, char *why,
                                size_t cap) {
-    ffm_inst *s = c->s;
-    const ffm_desc *d = s->d;
-    const char *name = var_name(d, vr);
-    const int early = s->phase & (FFM_ST_INSTANTIATED | FFM_ST_INIT);
-    const ffm_var *v;
-    if (vr >= (fmi3ValueReference)d->n_vars) {
-        snprintf(why, cap, "%s: %s is %s: it cannot be set%s", function, name,
-                 vr == VR_TIME(d) ? "the independent variable" : "a local variable (the event indicator)",
-                 vr == VR_TIME(d) ? " (model exchange: fmi3SetTime)" : "");
-        return why;
-    }
-    v = d->vars + vr;
-    switch (v->kind) {
-    case FFM_VAR_OUTPUT:
-        snprintf(why, cap, "%s: %s is an output: it cannot be set", function, name);
-        return why;
-    case FFM_VAR_STATE:
-    case FFM_VAR_DERIV:
-        snprintf(why, cap, "%s: %s is a local variable (%s): it cannot be set%s", function, name,
-                 v->kind == FFM_VAR_STATE ? "a continuous state" : "a state derivative",
-                 v->kind == FFM_VAR_STATE ? " (model exchange: fmi3SetContinuousStates)" : "");
-        return why;
-    case FFM_VAR_INPUT:
-        if (s->is_me && !isfinite(value)) {
-            snprintf(why, cap, "%s: non-finite input %s = %g", function, name, value);
-            return why;
-        }
-        return NULL;
-    default: {
-        const ffm_param *pp = d->params + v->index;
-        if (early) return NULL;
-        if (!pp->tunable) {
-            snprintf(why, cap, "%s: parameter %s is fixed: it cannot be set after initialization (FMI 3.0 allows "
-                     "only inputs and tunable parameters then); %.17g not applied", function, name, value);
-            return why;
-        }
-        if (s->phase == FFM_ST_CONT) {
-            snprintf(why, cap, "%s: parameter %s cannot be set in Continuous-Time Mode (FMI 3.0 allows only "
-                     "continuous inputs there; set it in Event Mode)", function, name);
-            return why;
-        }
-        return NULL;
-    }
-    }
+    const ffm_desc *d = c->s->d;
+    if (vr < (fmi3ValueReference)d->n_vars) return ffm_set_problem(c->s, 3, function, d->vars + vr, value, why, cap);
+    snprintf(why, cap, "%s: %s is %s: it cannot be set%s", function, var_name(d, vr),
+             vr == VR_TIME(d) ? "the independent variable" : "a local variable (the event indicator)",
+             vr == VR_TIME(d) ? " (model exchange: fmi3SetTime)" : "");
+    return why;
 }
 
 static double value_at(const void *values, int typ, size_t i) {
@@ -458,25 +295,15 @@ static fmi3Status set_values(fmi3_inst *c, const char *function, const fmi3Value
     for (size_t i = 0; i < nvr; i++) {
         if (lookup(c, function, vr[i], typ, type_name(typ), why, sizeof why) == 0) {
             const char *p = set_problem(c, function, vr[i], value_at(values, typ, i), why, sizeof why);
-            if (p) add(problems, sizeof problems, p);
+            if (p) fmic_add(problems, sizeof problems, p);
         } else {
-            add(problems, sizeof problems, why);
+            fmic_add(problems, sizeof problems, why);
         }
     }
     if (problems[0]) return sayf(c, fmi3Error, "%s; nothing set", problems);
-    for (size_t i = 0; i < nvr; i++) {
-        const ffm_var *v = s->d->vars + vr[i];
-        const double x = value_at(values, typ, i);
-        if (v->kind == FFM_VAR_INPUT) {
-            s->u[v->index] = x;
-        } else if (s->phase & (FFM_ST_INSTANTIATED | FFM_ST_INIT)) {
-            s->par[v->index] = x;
-        } else if (ffm_set_tunable(s, v->index, x) != FFM_OK) {
-            return sayf(c, fmi3Error, "%s: %s", function, s->msg);
-        }
-    }
-    s->preview_ok = 0;
-    if (s->is_me) ffm_invalidate(s);            /* co-simulation outputs refer to the last step's inputs */
+    for (size_t i = 0; i < nvr; i++)
+        if (ffm_apply(&c->log, s, function, s->d->vars + vr[i], value_at(values, typ, i)) != FMIC_OK) return fmi3Error;
+    ffm_values_changed(s);
     return fmi3OK;
 }
 
@@ -514,103 +341,25 @@ static fmi3Status refuse_all(fmi3_inst *c, const char *function, const fmi3Value
     if (!vr) return sayf(c, fmi3Error, "%s refused: valueReferences is a NULL pointer", function);
     for (size_t i = 0; i < nvr; i++) {
         lookup(c, function, vr[i], T_OTHER, typ_name, why, sizeof why);
-        add(problems, sizeof problems, why);
+        fmic_add(problems, sizeof problems, why);
     }
     return sayf(c, fmi3Error, "%s%s", problems, tail);
 }
 
-/* the setters and getters of the types without variables (the getters zero what they can) */
-#define NO_SET(fn, ctype, tname) \
-    fmi3Status fn(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
-                  const ctype values[], size_t nValues) { \
-        GUARD(instance, fn, SET_CS, ME_SET_OTHER); \
-        (void)values; \
-        (void)nValues; \
-        return refuse_all(c, #fn, valueReferences, nValueReferences, tname, "; nothing set"); \
-    }
-#define NO_GET(fn, ctype, tname, zero) \
-    fmi3Status fn(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
-                  ctype values[], size_t nValues) { \
-        GUARD(instance, fn, GET_CS, GET_ME); \
-        for (size_t i = 0; values && i < nValues; i++) values[i] = zero; \
-        return refuse_all(c, #fn, valueReferences, nValueReferences, tname, ""); \
-    }
+/* the setters and getters of the types without variables (fmi3_absent.h) */
+#define FMI3_ABSENT_SET_GUARD(fn) GUARD(instance, fn, SET_CS, ME_SET_OTHER)
+#define FMI3_ABSENT_GET_GUARD(fn) GUARD(instance, fn, GET_CS, GET_ME)
+#define FMI3_ABSENT_REFUSE(fn, type_name, tail) refuse_all(c, fn, valueReferences, nValueReferences, type_name, tail)
+#include "fmi3_absent.h"
 
-NO_SET(fmi3SetFloat32, fmi3Float32, "Float32")
-NO_SET(fmi3SetInt8, fmi3Int8, "Int8")
-NO_SET(fmi3SetUInt8, fmi3UInt8, "UInt8")
-NO_SET(fmi3SetInt16, fmi3Int16, "Int16")
-NO_SET(fmi3SetUInt16, fmi3UInt16, "UInt16")
-NO_SET(fmi3SetInt32, fmi3Int32, "Int32")
-NO_SET(fmi3SetUInt32, fmi3UInt32, "UInt32")
-NO_SET(fmi3SetInt64, fmi3Int64, "Int64")
-NO_SET(fmi3SetUInt64, fmi3UInt64, "UInt64")
-NO_SET(fmi3SetString, fmi3String, "String")
-NO_GET(fmi3GetFloat32, fmi3Float32, "Float32", 0.0f)
-NO_GET(fmi3GetInt8, fmi3Int8, "Int8", 0)
-NO_GET(fmi3GetUInt8, fmi3UInt8, "UInt8", 0)
-NO_GET(fmi3GetInt16, fmi3Int16, "Int16", 0)
-NO_GET(fmi3GetUInt16, fmi3UInt16, "UInt16", 0)
-NO_GET(fmi3GetInt32, fmi3Int32, "Int32", 0)
-NO_GET(fmi3GetUInt32, fmi3UInt32, "UInt32", 0)
-NO_GET(fmi3GetInt64, fmi3Int64, "Int64", 0)
-NO_GET(fmi3GetUInt64, fmi3UInt64, "UInt64", 0)
-NO_GET(fmi3GetString, fmi3String, "String", "")
+FMI3_NO_COMMON_TYPES
+FMI3_NO_SET_GET(Int32, fmi3Int32, 0)
 
-fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                         const size_t valueSizes[], const fmi3Binary values[], size_t nValues) {
-    GUARD(instance, fmi3SetBinary, SET_CS, ME_SET_OTHER);
-    (void)valueSizes;
-    (void)values;
-    (void)nValues;
-    return refuse_all(c, "fmi3SetBinary", valueReferences, nValueReferences, "Binary", "; nothing set");
-}
-
-fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                         size_t valueSizes[], fmi3Binary values[], size_t nValues) {
-    GUARD(instance, fmi3GetBinary, GET_CS, GET_ME);
-    for (size_t i = 0; values && valueSizes && i < nValues; i++) {
-        values[i] = NULL;
-        valueSizes[i] = 0;
-    }
-    return refuse_all(c, "fmi3GetBinary", valueReferences, nValueReferences, "Binary", "");
-}
-
-/* the value of vr (its evaluation done by prepare_get) */
+/* the value of vr (its evaluation done by ffm_prepare_get) */
 static double value_of(const ffm_inst *s, fmi3ValueReference vr) {
-    const ffm_var *v;
     if (vr == VR_TIME(s->d)) return s->t;
     if (vr == VR_MARGIN(s->d)) return ffm_event_indicator(s);
-    v = s->d->vars + vr;
-    switch (v->kind) {
-    case FFM_VAR_INPUT: return s->u[v->index];
-    case FFM_VAR_PARAM: return s->par[v->index];
-    case FFM_VAR_OUTPUT: return s->y[v->index];
-    case FFM_VAR_STATE: return s->x[v->index];
-    default: return s->xdot[v->index];
-    }
-}
-
-static fmi3Status prepare_get(fmi3_inst *c, const fmi3ValueReference vr[], size_t nvr) {
-    ffm_inst *s = c->s;
-    int need_y = 0, need_full = 0, need_xdot = 0;
-    for (size_t i = 0; i < nvr; i++) {
-        const ffm_var *v;
-        if (vr[i] >= (fmi3ValueReference)s->d->n_vars) continue;
-        v = s->d->vars + vr[i];
-        if (v->kind == FFM_VAR_OUTPUT) {
-            need_y = 1;
-            if (s->d->outputs[v->index].dynamic) need_full = 1;
-        }
-        if (v->kind == FFM_VAR_DERIV) need_xdot = 1;
-    }
-    if (s->phase == FFM_ST_INIT) ffm_preview(s);
-    if (need_y && ffm_outputs(s, need_full) != FFM_OK) return say(c, fmi3Error, s->msg);
-    if (need_xdot && ffm_derivatives(s) != FFM_OK) {
-        for (int i = 0; i < s->d->size; i++) s->xdot[i] = NAN;
-        return say(c, fmi3Discard, s->msg);
-    }
-    return fmi3OK;
+    return ffm_value_of(s, s->d->vars + vr);
 }
 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
@@ -622,13 +371,13 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     if (nValueReferences == 0) return fmi3OK;
     NOT_NULL(valueReferences, "fmi3GetFloat64", "valueReferences");
     NOT_NULL(values, "fmi3GetFloat64", "values");
-    st = prepare_get(c, valueReferences, nValueReferences);
+    st = (fmi3Status)ffm_prepare_get(&c->log, s, valueReferences, nValueReferences);
     for (size_t i = 0; i < nValueReferences; i++) {
         if (lookup(c, "fmi3GetFloat64", valueReferences[i], T_FLOAT64, "Float64", why, sizeof why) == 0) {
             values[i] = value_of(s, valueReferences[i]);
         } else {
             values[i] = NAN;
-            add(problems, sizeof problems, why);
+            fmic_add(problems, sizeof problems, why);
         }
     }
     if (problems[0]) return say(c, fmi3Error, problems);
@@ -648,56 +397,18 @@ fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueR
             values[i] = s->par[s->d->vars[valueReferences[i]].index] != 0.0;
         } else {
             values[i] = fmi3False;
-            add(problems, sizeof problems, why);
+            fmic_add(problems, sizeof problems, why);
         }
     }
     return problems[0] ? say(c, fmi3Error, problems) : fmi3OK;
 }
 
 /* ------------------------------------------------------------------ clocks, configuration */
-static fmi3Status no_clocks(fmi3_inst *c, const char *function, size_t nvr) {
-    if (nvr == 0) return fmi3OK;
-    return sayf(c, fmi3Error, "%s refused: this FMU has no clocks", function);
-}
-
-fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                        fmi3Clock values[]) {
-    GUARD(instance, fmi3GetClock, 0, 0);
-    (void)valueReferences;
-    (void)values;
-    return no_clocks(c, "fmi3GetClock", nValueReferences);
-}
-
-fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                        const fmi3Clock values[]) {
-    GUARD(instance, fmi3SetClock, 0, 0);
-    (void)valueReferences;
-    (void)values;
-    return no_clocks(c, "fmi3SetClock", nValueReferences);
-}
-
-/* the interval and shift functions of clocks (none): the arguments after the value references */
-#define NO_INTERVAL_HEAD(fn) \
-    fmi3Status fn(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-#define NO_INTERVAL_BODY(fn) \
-        GUARD(instance, fn, ALL_CS, ALL_ME); \
-        (void)valueReferences; \
-        return no_clocks(c, #fn, nValueReferences); \
-    }
-#define NO_INTERVAL1(fn, t1, a1) NO_INTERVAL_HEAD(fn) t1 a1[]) { (void)a1; NO_INTERVAL_BODY(fn)
-#define NO_INTERVAL2(fn, t1, a1, t2, a2) NO_INTERVAL_HEAD(fn) t1 a1[], t2 a2[]) { (void)a1; (void)a2; NO_INTERVAL_BODY(fn)
-#define NO_INTERVAL3(fn, t1, a1, t2, a2, t3, a3) \
-    NO_INTERVAL_HEAD(fn) t1 a1[], t2 a2[], t3 a3[]) { (void)a1; (void)a2; (void)a3; NO_INTERVAL_BODY(fn)
-
-NO_INTERVAL2(fmi3GetIntervalDecimal, fmi3Float64, intervals, fmi3IntervalQualifier, qualifiers)
-NO_INTERVAL3(fmi3GetIntervalFraction, fmi3UInt64, counters, fmi3UInt64, resolutions, fmi3IntervalQualifier,
-             qualifiers)
-NO_INTERVAL1(fmi3GetShiftDecimal, fmi3Float64, shifts)
-NO_INTERVAL2(fmi3GetShiftFraction, fmi3UInt64, counters, fmi3UInt64, resolutions)
-NO_INTERVAL1(fmi3SetIntervalDecimal, const fmi3Float64, intervals)
-NO_INTERVAL2(fmi3SetIntervalFraction, const fmi3UInt64, counters, const fmi3UInt64, resolutions)
-NO_INTERVAL1(fmi3SetShiftDecimal, const fmi3Float64, shifts)
-NO_INTERVAL2(fmi3SetShiftFraction, const fmi3UInt64, counters, const fmi3UInt64, resolutions)
+/* fmi3_absent.h: no state allows fmi3GetClock and fmi3SetClock (there is no clock to tick) */
+#define FMI3_ABSENT_CLOCK_GUARD(fn) GUARD(instance, fn, ALL_CS, ALL_ME)
+#define FMI3_ABSENT_CLOCK_RW_GUARD(fn) GUARD(instance, fn, 0, 0)
+#define FMI3_ABSENT_NO_CLOCKS(fn) (fmi3Status)fmic_not_provided(&c->log, fn, nValueReferences, "this FMU has no clocks")
+FMI3_NO_CLOCKS
 
 fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
                                       fmi3Float64 activationTime) {
@@ -748,86 +459,38 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
                "(providesPerElementDependencies = false)");
 }
 
-/* ------------------------------------------------------------------ FMU states */
-static const char *state_problem(fmi3_inst *c, fmi3FMUState state) {
-    return ffm_snapshot_problem(c->s, state, ffm_snapshot_size(c->s), 1);
-}
-
+/* ------------------------------------------------------------------ FMU states (fmi_common.c) */
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    void *buf;
     GUARD(instance, fmi3GetFMUState, STATE_CS, STATE_ME);
-    NOT_NULL(FMUState, "fmi3GetFMUState", "the FMUState pointer");
-    /* an earlier state of this FMU is overwritten in place (FMI 3.0 allows it) */
-    buf = (*FMUState && !state_problem(c, *FMUState)) ? *FMUState : malloc(ffm_snapshot_size(s));
-    if (!buf) return say(c, fmi3Error, "fmi3GetFMUState failed: out of memory");
-    ffm_snapshot(s, buf);
-    *FMUState = buf;
-    return fmi3OK;
+    return (fmi3Status)fmic_get_state(&c->log, 3, &ffm_state_ops, s, FMUState);
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
-    const char *why;
     GUARD(instance, fmi3SetFMUState, STATE_CS, STATE_ME);
     NOT_NULL(FMUState, "fmi3SetFMUState", "the FMU state");
-    why = state_problem(c, FMUState);
-    if (why) return sayf(c, fmi3Error, "fmi3SetFMUState refused: %s; the instance is unchanged", why);
-    if (ffm_restore(s, FMUState) != FFM_OK) {
-        join(s->error_cause, sizeof s->error_cause, "fmi3SetFMUState returned fmi3Error: ", s->msg);
-        s->phase = FFM_ST_ERROR;
-        return sayf(c, fmi3Error, "fmi3SetFMUState failed: %s", s->msg);
-    }
-    return fmi3OK;
+    return (fmi3Status)fmic_set_state(&c->log, 3, &ffm_state_ops, s, FMUState);
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    const char *why;
     GUARD(instance, fmi3FreeFMUState, STATE_CS, STATE_ME);
-    if (!FMUState || !*FMUState) return fmi3OK;
-    why = state_problem(c, *FMUState);
-    if (why) return sayf(c, fmi3Error, "fmi3FreeFMUState refused: %s; not freed", why);
-    free(*FMUState);
-    *FMUState = NULL;
-    return fmi3OK;
+    return (fmi3Status)fmic_free_state(&c->log, 3, &ffm_state_ops, s, FMUState);
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
-    const char *why;
     GUARD(instance, fmi3SerializedFMUStateSize, STATE_CS, STATE_ME);
-    NOT_NULL(size, "fmi3SerializedFMUStateSize", "size");
-    why = state_problem(c, FMUState);
-    if (why) return sayf(c, fmi3Error, "fmi3SerializedFMUStateSize refused: %s", why);
-    *size = ffm_snapshot_size(s);
-    return fmi3OK;
+    return (fmi3Status)fmic_state_size(&c->log, 3, &ffm_state_ops, s, FMUState, size);
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                  size_t size) {
-    const char *why;
     GUARD(instance, fmi3SerializeFMUState, STATE_CS, STATE_ME);
-    NOT_NULL(serializedState, "fmi3SerializeFMUState", "the buffer");
-    why = state_problem(c, FMUState);
-    if (why) return sayf(c, fmi3Error, "fmi3SerializeFMUState refused: %s", why);
-    if (size < ffm_snapshot_size(s))
-        return sayf(c, fmi3Error, "fmi3SerializeFMUState refused: the buffer has %zu bytes, the state %zu "
-                    "(fmi3SerializedFMUStateSize)", size, ffm_snapshot_size(s));
-    memcpy(serializedState, FMUState, ffm_snapshot_size(s));
-    return fmi3OK;
+    return (fmi3Status)fmic_serialize_state(&c->log, 3, &ffm_state_ops, s, FMUState, serializedState, size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState) {
-    const char *why;
-    void *buf;
     GUARD(instance, fmi3DeserializeFMUState, STATE_CS, STATE_ME);
-    NOT_NULL(FMUState, "fmi3DeserializeFMUState", "the FMUState pointer");
-    NOT_NULL(serializedState, "fmi3DeserializeFMUState", "the serialized state");
-    why = ffm_snapshot_problem(s, serializedState, size, 1);
-    if (why) return sayf(c, fmi3Error, "fmi3DeserializeFMUState refused: %s", why);
-    buf = malloc(size);
-    if (!buf) return say(c, fmi3Error, "fmi3DeserializeFMUState failed: out of memory");
-    memcpy(buf, serializedState, size);
-    *FMUState = buf;
-    return fmi3OK;
+    return (fmi3Status)fmic_deserialize_state(&c->log, 3, &ffm_state_ops, s, serializedState, size, FMUState);
 }
 
 /* ------------------------------------------------------------------ directional derivatives */
@@ -935,7 +598,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
         /* the step was taken and ended beyond the tumble limit: the run is over */
         s->phase = FFM_ST_STEP_FAILED;
         *terminateSimulation = fmi3True;
-        host_log(c, fmi3Warning, 1, "logStatusWarning", s->msg);
+        fmic_log(&c->log, fmi3Warning, 1, "logStatusWarning", s->msg);
         return fmi3OK;
     }
     if (rc == FFM_DISCARD) return say(c, fmi3Discard, s->msg);     /* nothing advanced: retry a smaller step */
@@ -952,7 +615,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
     double next = 0.0;
     GUARD(instance, fmi3UpdateDiscreteStates, 0, FFM_ST_EVENT);
     if (ffm_event_update(s, &changed, &terminate, &next_defined, &next) != FFM_OK) {
-        join(s->error_cause, sizeof s->error_cause, "fmi3UpdateDiscreteStates returned fmi3Error: ", s->msg);
+        fmic_join(s->error_cause, sizeof s->error_cause, "fmi3UpdateDiscreteStates returned fmi3Error: ", s->msg);
         s->phase = FFM_ST_ERROR;
         return say(c, fmi3Error, s->msg);
     }
@@ -985,77 +648,39 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetF
 
 fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
     GUARD(instance, fmi3SetTime, 0, FFM_ST_EVENT | FFM_ST_CONT);
-    if (!isfinite(time)) return sayf(c, fmi3Error, "fmi3SetTime refused: time = %g s is not finite", time);
-    if (time != s->t) {
-        s->t = time;
-        ffm_invalidate(s);
-    }
-    return fmi3OK;
-}
-
-static fmi3Status check_count(const fmi3_inst *c, const char *function, const char *what, size_t got, size_t want) {
-    if (got == want) return fmi3OK;
-    return sayf(c, fmi3Error, "%s refused: %s has %zu elements, this FMU has %zu", function, what, got, want);
+    return (fmi3Status)ffm_set_time(&c->log, s, "fmi3SetTime", time);
 }
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
                                    size_t nContinuousStates) {
     GUARD(instance, fmi3SetContinuousStates, 0, FFM_ST_CONT);
-    if (check_count(c, "fmi3SetContinuousStates", "continuousStates", nContinuousStates, (size_t)s->d->size) != fmi3OK)
-        return fmi3Error;
-    NOT_NULL(continuousStates, "fmi3SetContinuousStates", "continuousStates");
-    for (size_t i = 0; i < nContinuousStates; i++)
-        if (!isfinite(continuousStates[i]))
-            return sayf(c, fmi3Discard, "fmi3SetContinuousStates: %s = %g is not finite at t = %.9g s; not set (try a "
-                        "smaller step)", s->d->state_names[i], continuousStates[i], s->t);
-    memcpy(s->x, continuousStates, sizeof(double) * nContinuousStates);
-    ffm_invalidate(s);
-    return fmi3OK;
+    return (fmi3Status)ffm_set_states(&c->log, s, "fmi3SetContinuousStates", "continuousStates", continuousStates,
+                                      nContinuousStates);
 }
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
                                              size_t nContinuousStates) {
     GUARD(instance, fmi3GetContinuousStateDerivatives, 0, GET_ME);
-    if (check_count(c, "fmi3GetContinuousStateDerivatives", "derivatives", nContinuousStates, (size_t)s->d->size) !=
-        fmi3OK)
-        return fmi3Error;
-    NOT_NULL(derivatives, "fmi3GetContinuousStateDerivatives", "derivatives");
-    if (s->phase == FFM_ST_INIT) ffm_preview(s);
-    if (ffm_derivatives(s) != FFM_OK) {
-        for (size_t i = 0; i < nContinuousStates; i++) derivatives[i] = NAN;
-        return say(c, fmi3Discard, s->msg);
-    }
-    memcpy(derivatives, s->xdot, sizeof(double) * nContinuousStates);
-    return fmi3OK;
+    return (fmi3Status)ffm_get_derivatives(&c->log, s, "fmi3GetContinuousStateDerivatives", "derivatives",
+                                           derivatives, nContinuousStates);
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators) {
     GUARD(instance, fmi3GetEventIndicators, 0, GET_ME);
-    if (check_count(c, "fmi3GetEventIndicators", "eventIndicators", nEventIndicators, 1) != fmi3OK) return fmi3Error;
-    NOT_NULL(eventIndicators, "fmi3GetEventIndicators", "eventIndicators");
-    if (s->phase == FFM_ST_INIT) ffm_preview(s);
-    eventIndicators[0] = ffm_event_indicator(s);
-    return fmi3OK;
+    return (fmi3Status)ffm_get_indicators(&c->log, s, "fmi3GetEventIndicators", "eventIndicators", eventIndicators,
+                                          nEventIndicators);
 }
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates) {
     GUARD(instance, fmi3GetContinuousStates, 0, GET_ME);
-    if (check_count(c, "fmi3GetContinuousStates", "continuousStates", nContinuousStates, (size_t)s->d->size) != fmi3OK)
-        return fmi3Error;
-    NOT_NULL(continuousStates, "fmi3GetContinuousStates", "continuousStates");
-    if (s->phase == FFM_ST_INIT) ffm_preview(s);
-    memcpy(continuousStates, s->x, sizeof(double) * nContinuousStates);
-    return fmi3OK;
+    return (fmi3Status)ffm_get_states(&c->log, s, "fmi3GetContinuousStates", "continuousStates", continuousStates,
+                                      nContinuousStates);
 }
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates) {
     GUARD(instance, fmi3GetNominalsOfContinuousStates, 0, ALL_ME);
-    if (check_count(c, "fmi3GetNominalsOfContinuousStates", "nominals", nContinuousStates, (size_t)s->d->size) !=
-        fmi3OK)
-        return fmi3Error;
-    NOT_NULL(nominals, "fmi3GetNominalsOfContinuousStates", "nominals");
-    memcpy(nominals, s->d->nominal, sizeof(double) * nContinuousStates);
-    return fmi3OK;
+    return (fmi3Status)ffm_get_nominals(&c->log, s, "fmi3GetNominalsOfContinuousStates", "nominals", nominals,
+                                        nContinuousStates);
 }
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {

@@ -10,7 +10,8 @@
 #pragma STDC FP_CONTRACT OFF
 #endif
 
-/* The registry: one row per kind, in any order (Python asks fl_kind_index by name).  Adding a kind
+/* The registry: one row per kind (name, inputs, states when it has them: 0 or this), in any order (Python
+ * asks fl_kind_index by name).  Adding a kind
  * adds its C file (loads/fl_<kind>.c, compiled by every build: native/build.py lists every .c file of loads/) and its
  * two lines here. */
 void fl_srp_apply(const fl_ctx *c, const fl_env *env, const fl_row *r, const double *u, fl_acc *acc);
@@ -21,12 +22,12 @@ void fl_thruster_apply(const fl_ctx *c, const fl_env *env, const fl_row *r, cons
 void fl_cmg_apply(const fl_ctx *c, const fl_env *env, const fl_row *r, const double *u, fl_acc *acc);
 
 static const fl_kind FL_KINDS[] = {
-    {"srp", 3, fl_srp_apply},
-    {"drag", 1, fl_drag_apply},
-    {"magnetic", 3, fl_magnetic_apply},
-    {"thermal", 3, fl_thermal_apply},
-    {"thruster", 1, fl_thruster_apply},
-    {"cmg", 3, fl_cmg_apply},
+    {"srp", 3, 0, fl_srp_apply},
+    {"drag", 1, 0, fl_drag_apply},
+    {"magnetic", 3, 0, fl_magnetic_apply},
+    {"thermal", 3, 3, fl_thermal_apply},
+    {"thruster", 1, 3, fl_thruster_apply},
+    {"cmg", 3, 0, fl_cmg_apply},
 };
 #define FL_N_KINDS ((int)(sizeof FL_KINDS / sizeof FL_KINDS[0]))
 
@@ -54,8 +55,10 @@ int fl_init(fl_env *env, const int32_t *iv, int64_t n_ints, const double *dv, in
     if (h->header_ints != head || h->n_ints != n_ints || h->n_doubles != n_doubles)
         FL_FAIL("loads data: header says %d header ints, %d ints, %d doubles; got %d, %lld, %lld", h->header_ints,
                 h->n_ints, h->n_doubles, head, (long long)n_ints, (long long)n_doubles);
-    if (h->n < 0 || h->n_loads < 0 || h->n_inputs < 0 || !range_ok(head, (int64_t)h->n_loads * row, n_ints))
-        FL_FAIL("loads data: n = %d, %d loads, %d inputs do not fit", h->n, h->n_loads, h->n_inputs);
+    if (h->n < 0 || h->n_loads < 0 || h->n_inputs < 0 || h->n_aux < 0 ||
+        !range_ok(head, (int64_t)h->n_loads * row, n_ints))
+        FL_FAIL("loads data: n = %d, %d loads, %d inputs, %d states do not fit", h->n, h->n_loads, h->n_inputs,
+                h->n_aux);
     if (h->n_inputs > 0 && !u) FL_FAIL("loads data: %d inputs but no input array", h->n_inputs);
     const fl_row *rows = (const fl_row *)(iv + head);
     for (int i = 0; i < h->n_loads; i++) {
@@ -64,9 +67,13 @@ int fl_init(fl_env *env, const int32_t *iv, int64_t n_ints, const double *dv, in
                                                            r->kind, FL_N_KINDS);
         if (!range_ok(r->off_facets, (int64_t)r->n_facets * (FL_FACET_HEAD + 3 * h->n), n_doubles) ||
             !range_ok(r->off_par, r->n_par, n_doubles) ||
-            !range_ok(r->off_input, FL_KINDS[r->kind].n_inputs, h->n_inputs))
-            FL_FAIL("loads data: load %d (%s) has its facets, parameters or inputs outside the data", i,
+            !range_ok(r->off_input, FL_KINDS[r->kind].n_inputs, h->n_inputs) ||
+            !range_ok(r->off_aux, r->n_aux, h->n_aux))
+            FL_FAIL("loads data: load %d (%s) has its facets, parameters, inputs or states outside the data", i,
                     FL_KINDS[r->kind].name);
+        if (r->n_aux != 0 && r->n_aux != FL_KINDS[r->kind].n_aux)
+            FL_FAIL("loads data: load %d (%s) has %d states, its kind %d or none", i, FL_KINDS[r->kind].name,
+                    r->n_aux, FL_KINDS[r->kind].n_aux);
     }
 #undef FL_FAIL
     env->iv = iv;
@@ -129,7 +136,7 @@ int fl_eclipsed(const double *r_N, const double *s_N, double radius) {
 
 /* ------------------------------------------------------------------ assembly */
 void fl_apply(const fl_env *env, int n, double t, const double *x, const double *rc, const double *Sp, double M,
-              double *A1, double *Kp) {
+              double *A1, double *Kp, int n_aux, const double *aux, double *aux_dot) {
     fl_ctx c;
     fl_acc acc;
     const double *q = x;
@@ -160,6 +167,12 @@ void fl_apply(const fl_env *env, int n, double t, const double *x, const double 
     c.rc = rc;
     c.Sp = Sp;
     c.M = M;
+    c.aux = aux;
+    c.aux_dot = aux_dot;
+    if (env->h->n_aux != n_aux) {       /* loads packed for another model: no silent states (fp_set_loads checks) */
+        for (int k = 0; k < n_aux; k++) aux_dot[k] = NAN;
+        c.aux = c.aux_dot = 0;
+    }
     memset(&acc, 0, sizeof acc);
     acc.Qneg = Kp;
     for (int i = 0; i < env->h->n_loads; i++) {

@@ -13,6 +13,11 @@
  * to the equations: it subtracts tau_cm from the angular sum A1 and Q from the stiffness forces K p,
  * the two terms the right-hand side subtracts.
  *
+ * Auxiliary states (a thermal lag's curvature, a thruster's delta-v: flexfmu/dynamics/layout.py, the
+ * loads' modules' aux_states): the last n_aux components of the state, x = [q | w | p | p_dot | wheels |
+ * aux].  A load row owns n_aux of them from off_aux (within aux); its kind reads them at c->aux + off_aux
+ * and writes their derivatives at c->aux_dot + off_aux (aux_dot is never NULL when n_aux > 0).
+ *
  * ------------------------------------------------------------------ data (flexfmu.loads.registry.Environment.packed)
  *   int32_t iv[n_ints]:   an fl_header, then n_loads fl_row;
  *   double  dv[n_doubles]: per load its facets (FL_FACET_HEAD + 3 n doubles each: rho0[3], normal[3], area,
@@ -40,7 +45,7 @@ extern "C" {
 #endif
 
 #define FL_MAGIC 0x4C464C46      /* "FLFL" read as a little-endian int32 */
-#define FL_VERSION 1
+#define FL_VERSION 2
 #define FL_FACET_HEAD 7          /* rho0[3], normal[3], area; then Phi[3][n] */
 
 typedef struct fl_header {
@@ -48,6 +53,7 @@ typedef struct fl_header {
     int32_t n;                   /* generalized coordinates of the model */
     int32_t n_loads;
     int32_t n_inputs;
+    int32_t n_aux;               /* auxiliary states of the loads (the model's, fc_model.n_aux) */
 } fl_header;
 
 typedef struct fl_row {
@@ -57,6 +63,8 @@ typedef struct fl_row {
     int32_t n_par;
     int32_t off_par;             /* doubles */
     int32_t off_input;           /* index of its first input in fl_env.u */
+    int32_t n_aux;               /* its auxiliary states */
+    int32_t off_aux;             /* index of its first one within the aux block */
 } fl_row;
 
 /* The environment of the evaluations (caller-owned; fl_init fills the first part). */
@@ -80,6 +88,8 @@ typedef struct fl_ctx {
     const double *rc;            /* CM in B [m] */
     const double *Sp;            /* 3 x n (row-major): S = sum m Psi */
     double M;                    /* total mass [kg] */
+    const double *aux;           /* the state's aux block (n_aux) */
+    double *aux_dot;             /* its derivative, written by the kinds with states */
 } fl_ctx;
 
 /* Sums of the evaluation. */
@@ -93,6 +103,7 @@ typedef void (*fl_apply_fn)(const fl_ctx *c, const fl_env *env, const fl_row *r,
 typedef struct fl_kind {
     const char *name;            /* the Python module's KIND */
     int n_inputs;
+    int n_aux;                   /* the states of a load of this kind that has them (a row has 0 or n_aux) */
     fl_apply_fn apply;
 } fl_kind;
 
@@ -102,9 +113,10 @@ FL_API int fl_init(fl_env *env, const int32_t *iv, int64_t n_ints, const double 
 /* Registry index of a kind name, or -1. */
 FL_API int fl_kind_index(const char *name);
 FL_API int fl_sizeof_env(void);
-/* Add the loads of env at (t, x) to the angular sum A1[3] and the stiffness forces Kp[n] (see above). */
+/* Add the loads of env at (t, x) to the angular sum A1[3] and the stiffness forces Kp[n] (see above), and
+ * write the derivatives of the n_aux auxiliary states aux into aux_dot (NaN if the loads' n_aux differs). */
 void fl_apply(const fl_env *env, int n, double t, const double *x, const double *rc, const double *Sp, double M,
-              double *A1, double *Kp);
+              double *A1, double *Kp, int n_aux, const double *aux, double *aux_dot);
 
 /* helpers of the kinds (fl_loads.c) */
 /* a force F [N] (B) at facet f (its rho0, Phi) */

@@ -1,12 +1,12 @@
 """``flexfmu ssp export SCENARIO --out system.ssp`` (``flexfmu run system.ssp`` imports one)."""
 from __future__ import annotations
 
+from ..ssp.export import export_ssp
+from .common import overrides
+
 
 def cmd_ssp_export(args) -> int:
-    from ..cli import _overrides
-    from .ssp_export import export_ssp
-
-    rep = export_ssp(args.scenario, args.out, overrides=_overrides(args.set), fmu_dir=args.fmus,
+    rep = export_ssp(args.scenario, args.out, overrides=overrides(args.set), fmu_dir=args.fmus,
                      rebuild=args.rebuild, parameters=args.parameters)
     print(f"wrote {rep.path}: {len(rep.components)} components ({', '.join(rep.components)}), "
           f"{rep.connections} connections, {rep.parameters} parameter values; "
@@ -15,6 +15,7 @@ def cmd_ssp_export(args) -> int:
 
 
 def register(sub) -> None:
+    """The ``ssp export`` subcommand."""
     sp = sub.add_parser("ssp", help="SSP 1.0 (System Structure and Parameterization) export; "
                                     "`flexfmu run FILE.ssp` imports one")
     ssub = sp.add_subparsers(dest="ssp_command", required=True)

@@ -12,11 +12,13 @@ Inside ``ssd:DefaultExperiment/ssd:Annotations``, one
     </fx:Master>
 
 An SSP without it (one written by another tool) needs the step from ``flexfmu run --set
-experiment.step=...``; :mod:`.ssp_import` reads it back."""
+experiment.step=...``; :mod:`.reader` reads it back."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Optional
+
+from .schema import NS as SSP
 
 TYPE = "org.flexfmu.master"
 NS = "urn:flexfmu:ssp:1"
@@ -39,9 +41,7 @@ class MasterSettings:
 
 def element(ms: MasterSettings):
     """The ssc:Annotation element (lxml) holding ``ms``."""
-    from lxml import etree
-
-    from .ssp_schema import NS as SSP
+    from lxml import etree             # here: lxml loads only when an SSP is written
 
     ann = etree.Element(f"{{{SSP['ssc']}}}Annotation", type=TYPE)
     m = etree.SubElement(ann, f"{{{NS}}}Master", nsmap={"fx": NS}, step=repr(float(ms.step)),

@@ -13,7 +13,7 @@ parameter values.  The SSD has:
 * ``ssd:Units``: every unit used, from the FMUs' unit definitions;
 * ``ssd:DefaultExperiment`` (start 0, stop the scenario's stop time [s], a
   ``stop_orbits`` scenario converted with its orbit period) and, as its annotation,
-  the flexfmu master settings (:mod:`.ssp_annotation`).
+  the flexfmu master settings (:mod:`.annotation`).
 
 The SSD and the SSVs are validated against the SSP 1.0 schemas before the zip is
 written (atomically: a failed export leaves no file)."""
@@ -24,11 +24,15 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..config.errors import ConfigError, Problem
-from .ssp_annotation import MasterSettings, element as master_element
-from .ssp_import import _a
-from .ssp_schema import NS, check
-from .ssp_units import BASES, from_fmi
+from ..problems import ConfigError, Problem
+from ..cosim.run import _times, _value_problem, resolve_entry
+from ..cosim.scenario import Scenario, load_scenario, with_overrides
+from ..fmi.fmufile import FMUFileError, read_description
+from ..outdir import OutputError
+from .annotation import MasterSettings, element as master_element
+from .reader import _a
+from .schema import NS, check
+from .units import BASES, from_fmi
 
 SSD_NAME = "SystemStructure.ssd"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
@@ -55,8 +59,6 @@ def export_ssp(scenario, out, overrides=None, fmu_dir="fmus", rebuild: bool = Fa
                parameters: str = "ssv") -> ExportReport:
     """Export ``scenario`` (a TOML path or a Scenario; ``overrides`` as for ``flexfmu run
     --set``) to the SSP file ``out``; ConfigError for bad input, before anything is written."""
-    from ..cosim.run import _times, resolve_entry
-    from ..cosim.scenario import Scenario, load_scenario, with_overrides
 
     if parameters not in ("ssv", "inline"):
         raise ValueError(f"parameters must be 'ssv' or 'inline', got {parameters!r}")
@@ -85,7 +87,6 @@ def export_ssp(scenario, out, overrides=None, fmu_dir="fmus", rebuild: bool = Fa
 
 
 def _description(name: str, path: Path, file):
-    from ..fmi.fmufile import FMUFileError, read_description
 
     try:
         md = read_description(str(path), need_co_simulation=True)
@@ -230,7 +231,6 @@ def _parameter_set(sc, i: int, f, md, units: dict):
     that is no parameter or input of the FMU, or a value of the wrong type."""
     from lxml import etree
 
-    from ..cosim.run import _value_problem
 
     variables = {v.name: v for v in md.modelVariables}
     pset = etree.Element(_q("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]}, version="1.0",
@@ -277,7 +277,6 @@ def _settings(sc, period) -> MasterSettings:
 
 
 def _write_zip(out: Path, ssd: bytes, ssvs: dict, paths: dict) -> tuple:
-    from ..outdir import OutputError
 
     sources = resource_names(paths)
     try:

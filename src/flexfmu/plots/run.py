@@ -1,5 +1,6 @@
-"""The plots of a co-simulation run (``flexfmu run``): a thin layer over
-:mod:`flexfmu.plots`, which draws them (the same figures as ``flexfmu simulate``)."""
+"""The plots of a co-simulation run (``flexfmu run``, called by :mod:`flexfmu.cosim.run`):
+the same figures as ``flexfmu simulate``, with the member groups and linear-model marks of
+the scenario's first spacecraft instance."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -7,18 +8,21 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
+from ..dynamics.structure import build
+from . import RunInfo, event_time, sources, write_all
+from .columns import modal
+
 
 def plot_run(t: np.ndarray, names: Sequence[str], Y: np.ndarray, out_dir: Path, title: str,
              orbit_period: Optional[float] = None, declare: Optional[Callable[[str], Path]] = None,
-             summary: Optional[dict] = None, scenario=None) -> list[Path]:
+             summary: Optional[dict] = None, scenario=None, source: Optional[tuple] = None) -> list[Path]:
     """Write ``libration.png``, ``tips.png``, ``modes.png`` (each when its columns are
     recorded) and, with ``summary``, ``report.html`` into ``out_dir``; returns the paths.
     ``summary`` (summary.json's content) gives the verdict shown in the titles;
     ``scenario`` (a :class:`~flexfmu.cosim.scenario.Scenario`) the member groups, the
-    linear model's frequencies and the text in the report.  ``declare(name)`` (an output
+    linear model's frequencies; ``source`` the (heading, text) of the scenario shown in the
+    report (:func:`flexfmu.cosim.scenario.scenario_text`).  ``declare(name)`` (an output
     folder's ``record``) is called before each file is written."""
-    from ..plots import RunInfo, event_time, write_all
-    from ..plots import sources
 
     summary = summary or {}
     verdict = summary.get("verdict", "completed")
@@ -30,7 +34,7 @@ def plot_run(t: np.ndarray, names: Sequence[str], Y: np.ndarray, out_dir: Path, 
     if notes:
         summary.setdefault("plot_notes", []).extend(notes)
     return write_all(t, names, Y, out_dir, info, summary, declare=declare, groups=groups, linear=linear,
-                     known=known, source=sources.scenario_text(scenario) if scenario is not None else None,
+                     known=known, source=source,
                      report=bool(summary))
 
 
@@ -42,10 +46,6 @@ _MODEL_PARAMETERS = ("deploy_", "stiffening", "linear", "damping_ratio")
 def _from_scenario(scenario, names, t_end: float):
     """(groups, linear marks, modal coordinate names, notes) of the first spacecraft
     instance that has columns in the recording."""
-    from ..dynamics.structure import build
-    from ..plots import sources
-    from ..plots.columns import modal
-
     notes: list[str] = []
     for spec in scenario.fmus:
         if not any(n.startswith(spec.name + ".") for n in names):

@@ -1,8 +1,11 @@
-"""Simulation units the master drives: FMI 2.0 co-simulation FMUs through fmpy,
-or plain Python models (for tests and glue), behind one small interface.
+"""The co-simulation participants (units) the master drives: FMI 2.0 co-simulation
+FMUs through fmpy, or plain Python models (for tests and glue), behind one small
+interface.
 
 Variables are addressed by name; value references are resolved once, when the
-unit is created, never hard-coded.
+unit is created, never hard-coded.  An FMU unit turns each list of names it is
+asked for into ctypes value-reference and value arrays once and keeps them, so a
+master that reads and writes the same names every step pays one C call per list.
 """
 from __future__ import annotations
 
@@ -63,6 +66,7 @@ class Unit:
         return [v.name for v in self.variables.values() if v.causality == "output"]
 
 
+_PLANS = 64                  # name lists an FMU unit keeps arrays for (a master uses a handful)
 _SINKS: dict = {}            # componentEnvironment key -> (message list, limit) of one instance
 _KEYS = itertools.count(1)
 _LOGGER = None               # the one ctypes logger of the process (see _log_callbacks)
@@ -161,6 +165,18 @@ class FMUUnit(Unit):
             raise self._file_error(f"its binary {lib} cannot be loaded: {why}") from None
         self._t = 0.0
         self.messages = []
+        self._plans: dict = {}          # names (tuple) -> their value references by type (_plan)
+        self._raw_get_real = self._raw("fmi2GetReal")
+        self._raw_set_real = self._raw("fmi2SetReal")
+        self._raw_do_step = self._raw("fmi2DoStep")
+
+    def _raw(self, function: str):
+        """fmpy's ctypes function ``function`` (argument and result types declared), to be
+        called without fmpy's two Python layers; None when fmpy logs its calls or keeps its
+        functions elsewhere (then its methods are used)."""
+        if getattr(self._fmu, "fmiCallLogger", None) is not None:
+            return None
+        return getattr(self._fmu, "_functions", {}).get(function)
 
     def _file_error(self, detail: str) -> UnitError:
         e = UnitError(self.name, 0.0, detail)
@@ -205,9 +221,14 @@ class FMUUnit(Unit):
         try:
             return fn(*args)
         except Exception as e:          # fmpy raises FMICallException with the status
-            logged = [m for st, _, m in self.messages if st >= 1]       # warnings and worse, newest last
-            detail = f"{what} failed: {e}" + (f"; FMU log: {' | '.join(logged[-3:])}" if logged else "")
-            raise UnitError(self.name, self._t, detail) from e
+            raise self._failure(what, e) from e
+
+    def _failure(self, what: str, e: Exception) -> UnitError:
+        """The UnitError of a failed FMI call: the call, fmpy's words and the FMU's latest
+        warnings and errors (its ``__cause__``, set by the caller, carries the status)."""
+        logged = [m for st, _, m in self.messages if st >= 1]       # warnings and worse, newest last
+        detail = f"{what} failed: {e}" + (f"; FMU log: {' | '.join(logged[-3:])}" if logged else "")
+        return UnitError(self.name, self._t, detail)
 
     def instantiate(self):
         self.messages: list = []
@@ -227,24 +248,75 @@ class FMUUnit(Unit):
         self._initialized = True
 
     def get(self, names):
-        vrs, types = self._vrs(names)
-        out = [None] * len(names)
-        for typ, getter in (("Real", self._fmu.getReal), ("Integer", self._fmu.getInteger),
-                            ("Boolean", self._fmu.getBoolean), ("String", self._fmu.getString)):
-            idx = [i for i, t in enumerate(types) if t == typ]
-            if idx:
-                vals = self._call(f"fmi2Get{typ}", getter, [vrs[i] for i in idx])
-                for i, v in zip(idx, vals):
-                    out[i] = v
-        return out
+        """Values of the variables ``names`` (a list or tuple), in that order."""
+        plan = self._plan(names)
+        raw = self._raw_get_real
+        if plan[0] is None or raw is None:
+            return self._get_typed(len(names), plan[1])
+        vr, val, n = plan[0]
+        try:                                    # one fmi2GetReal into arrays made once
+            status = raw(self._fmu.component, vr, n, val)
+            if status > 1:                      # worse than fmi2Warning: fmpy's check
+                raise _fmi_call_exception("fmi2GetReal", status)
+        except Exception as e:
+            raise self._failure("fmi2GetReal", e) from e
+        return val[:]
 
     def set(self, names, values):
+        """Set the variables ``names`` to ``values`` (one per name)."""
+        plan = self._plan(names)
+        _check_lengths(self.name, self._t, names, values)
+        raw = self._raw_set_real
+        if plan[0] is None or raw is None:
+            self._set_typed(plan[1], values)
+            return
+        vr, val, n = plan[0]
+        try:                                    # one fmi2SetReal from arrays made once
+            val[:] = values                     # the conversions of fmpy's (fmi2Real * n)(*values)
+            status = raw(self._fmu.component, vr, n, val)
+            if status > 1:
+                raise _fmi_call_exception("fmi2SetReal", status)
+        except Exception as e:
+            raise self._failure("fmi2SetReal", e) from e
+
+    def _plan(self, names) -> tuple:
+        """((vr array, value array, n) when all ``names`` are Real, else None;
+        [(type, indices, vrs)] by FMI type), made once per list of names (the arrays are
+        plain data: no reference back to the unit, which stays free of cycles)."""
+        key = names if type(names) is tuple else tuple(names)
+        plan = self._plans.get(key)
+        if plan is None:
+            plan = self._make_plan(key)         # UnitError for an unknown name: nothing kept
+            if len(self._plans) < _PLANS:
+                self._plans[key] = plan
+        return plan
+
+    def _make_plan(self, names: tuple) -> tuple:
+        from ctypes import c_double, c_uint
+
         vrs, types = self._vrs(names)
-        for typ, setter in (("Real", self._fmu.setReal), ("Integer", self._fmu.setInteger),
-                            ("Boolean", self._fmu.setBoolean), ("String", self._fmu.setString)):
+        groups = []
+        for typ in ("Real", "Integer", "Boolean", "String"):
             idx = [i for i, t in enumerate(types) if t == typ]
             if idx:
-                self._call(f"fmi2Set{typ}", setter, [vrs[i] for i in idx], [values[i] for i in idx])
+                groups.append((typ, idx, [vrs[i] for i in idx]))
+        n = len(vrs)
+        real = ((c_uint * n)(*vrs), (c_double * n)(), n) if n and all(t == "Real" for t in types) else None
+        return real, groups
+
+    def _get_typed(self, n: int, groups) -> list:
+        """Through fmpy's typed getters, one call per FMI type."""
+        out = [None] * n
+        for typ, idx, vrs in groups:
+            getter = getattr(self._fmu, f"get{typ}")
+            for i, v in zip(idx, self._call(f"fmi2Get{typ}", getter, vrs)):
+                out[i] = v
+        return out
+
+    def _set_typed(self, groups, values) -> None:
+        for typ, idx, vrs in groups:
+            setter = getattr(self._fmu, f"set{typ}")
+            self._call(f"fmi2Set{typ}", setter, vrs, [values[i] for i in idx])
 
     def set_input_derivatives(self, names, order, values):
         vrs, _ = self._vrs(names)
@@ -252,7 +324,16 @@ class FMUUnit(Unit):
 
     def do_step(self, t, h):
         self._t = t
-        self._call("fmi2DoStep", self._fmu.doStep, t, h)
+        raw = self._raw_do_step
+        if raw is None:
+            self._call("fmi2DoStep", self._fmu.doStep, t, h)
+        else:
+            try:                                # fmpy's doStep without its two Python layers
+                status = raw(self._fmu.component, t, h, 1)      # noSetFMUStatePriorToCurrentPoint
+                if status > 1:
+                    raise _fmi_call_exception("fmi2DoStep", status)
+            except Exception as e:
+                raise self._failure("fmi2DoStep", e) from e
         self._t = t + h
 
     def get_state(self):
@@ -284,6 +365,20 @@ class FMUUnit(Unit):
         finally:
             _SINKS.pop(getattr(getattr(self, "_callbacks", None), "_sink_key", None), None)
             self._remove_folder()
+
+
+def _check_lengths(instance: str, t: float, names, values) -> None:
+    """UnitError unless there is one value per name."""
+    if len(values) != len(names):
+        raise UnitError(instance, t, f"{len(names)} variable(s) {list(names)!r} but {len(values)} value(s) to set")
+
+
+def _fmi_call_exception(function: str, status: int) -> Exception:
+    """fmpy's exception for an FMI call that returned ``status`` (its ``status`` attribute
+    is what :func:`flexfmu.cosim.master.tumble_reason` reads)."""
+    from fmpy.fmi1 import FMICallException
+
+    return FMICallException(function, status)
 
 
 def _binary_platform() -> str:
@@ -325,6 +420,7 @@ class PythonUnit(Unit):
             raise UnitError(self.name, self.t, f"no variable named {e.args[0]!r}") from None
 
     def set(self, names, values):
+        _check_lengths(self.name, self.t, names, values)
         for n, v in zip(names, values):
             if n not in self.variables:
                 raise UnitError(self.name, self.t, f"no variable named {n!r}")

@@ -14,20 +14,62 @@
 from __future__ import annotations
 
 import platform
+import shlex
 import sys
+from importlib import metadata
 from pathlib import Path
+
+from ..config import builtin_names
+from ..fmi.build import build_fmus, fmu_kind_of
+from ..fmi.docgen import markdown_table, variable_rows
+from ..fmi.fmufile import read_description, validation_problems
+from ..fmi.hostenv import pythonfmu_host_environment
+from ..fmi.native_build import build_native_fmu, fmi3_validation_problems
+from ..fmi.native_small import build_native_controller_fmu, build_native_orbit_fmu
+
+
+def register(sub) -> None:
+    """The ``build``, ``inspect``, ``validate`` and ``fmu-env`` subcommands."""
+    bp = sub.add_parser("build", help="build the FMUs (spacecraft + orbit + controller): native, compiled from C, "
+                                      "by default; pythonfmu with --python")
+    bp.add_argument("spacecraft", nargs="*", help="built-in names or TOML paths (default: every built-in)")
+    bp.add_argument("--out", default=None, metavar="DIR",
+                    help="default fmus/native/ (fmus/native/fmi3/ with --fmi 3; fmus/ with --python): where "
+                         "`flexfmu run --fmus fmus` finds them")
+    bp.add_argument("--no-orbit", action="store_true", help="do not build orbit.fmu")
+    bp.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                    help="FMI version of the native FMUs (default 2; 3: FMI 3.0 into fmus/native/fmi3/)")
+    kind = bp.add_mutually_exclusive_group()
+    kind.add_argument("--native", action="store_true",
+                      help="native FMUs compiled from C, no Python at run time (the default when a C compiler is "
+                           "present; without one the build falls back to pythonfmu with a warning): the spacecraft "
+                           "as Model Exchange + Co-Simulation, orbit.fmu and controller.fmu as Co-Simulation")
+    kind.add_argument("--python", action="store_true",
+                      help="pythonfmu FMUs (FMI 2.0 co-simulation; need Python, numpy and scipy at run time) "
+                           "into fmus/")
+    bp.set_defaults(func=cmd_build)
+
+    ip = sub.add_parser("inspect", help="model description and variables of an FMU")
+    ip.add_argument("fmu")
+    ip.add_argument("--markdown", action="store_true", help="a Markdown variable table (docs/fmus.md)")
+    ip.set_defaults(func=cmd_inspect)
+
+    vp = sub.add_parser("validate", help="check FMU files (archive, member paths, binary for this platform) and "
+                                         "validate them with fmpy; exit code = number of problems")
+    vp.add_argument("fmu", nargs="+")
+    vp.set_defaults(func=cmd_validate)
+
+    ep = sub.add_parser("fmu-env", help="what a host needs to run the FMUs: nothing for native ones; the "
+                                        "environment variables for the pythonfmu ones, and package versions")
+    ep.add_argument("--shell", action="store_true",
+                    help="print only the pythonfmu FMUs' variables, as export lines "
+                         "(eval \"$(flexfmu fmu-env --shell)\")")
+    ep.set_defaults(func=cmd_fmu_env)
 
 
 def cmd_build(args) -> int:
-    from .build import build_fmus, fmu_kind_of
-    from .fmufile import read_description
-
     kind = fmu_kind_of("python" if args.python else "native" if args.native else None)
     if kind == "native":
-        from ..config import builtin_names
-        from .native_build import build_native_fmu
-        from .native_small import build_native_controller_fmu, build_native_orbit_fmu
-
         out = Path(args.out if args.out is not None else "fmus/native" + ("/fmi3" if args.fmi == 3 else ""))
         names = args.spacecraft or builtin_names()
         paths = [build_native_fmu(n, out, fmi_version=args.fmi) for n in names]
@@ -44,9 +86,7 @@ def cmd_build(args) -> int:
     n_bad = 0
     for p in paths:
         if args.fmi == 3:       # flexfmu's own reader runs FMI 2.0 FMUs: fmpy's checks and reader
-            from fmpy import read_model_description
-
-            from .native_build import fmi3_validation_problems
+            from fmpy import read_model_description     # here: fmpy only for FMI 3.0 (a fast --help)
 
             problems = fmi3_validation_problems(p)
             md = read_model_description(str(p))
@@ -65,44 +105,9 @@ def cmd_build(args) -> int:
     return 1 if n_bad else 0
 
 
-def validation_problems(path) -> list[str]:
-    """Every problem of the FMU file at ``path``: flexfmu's checks of the archive (readable,
-    member paths, modelDescription.xml, this platform's binary, every member's CRC), then,
-    when its model description could be read, fmpy's validation (schema, variables, model
-    structure).  Never raises."""
-    from .fmufile import inspect_archive
-
-    problems, readable = inspect_archive(path, need_binary=True, check_data=True)
-    if not readable:
-        return problems
-    try:
-        from fmpy.validation import validate_fmu
-
-        more = validate_fmu(str(path))
-    except Exception as e:  # noqa: BLE001 - fmpy's own failure is one more problem, not a traceback
-        more = [f"fmpy's validation failed: {type(e).__name__}: {e}"]
-    return problems + [p for p in more if p not in problems]
-
-
-def variable_rows(md) -> list[tuple]:
-    rows = []
-    for v in md.modelVariables:
-        start = "" if v.start is None else str(v.start)
-        rows.append((v.name, v.causality, v.variability, v.type, start, v.unit or "", v.description or ""))
-    return rows
-
-
-def markdown_table(md) -> str:
-    head = "| name | causality | variability | type | start | unit | description |\n|---|---|---|---|---|---|---|\n"
-    return head + "".join("| " + " | ".join(f"`{c}`" if i == 0 else c.replace("|", "\\|") for i, c in enumerate(r))
-                          + " |\n" for r in variable_rows(md))
-
-
 def cmd_inspect(args) -> int:
     """The model description (an FMU for another platform, without this one's binary, is
     inspected too); FMUFileError, a ValueError the CLI reports, when the file is no FMU."""
-    from .fmufile import read_description
-
     md = read_description(args.fmu, need_binary=False, need_co_simulation=False)
     cs = md.coSimulation
     de = md.defaultExperiment
@@ -146,44 +151,7 @@ def cmd_validate(args) -> int:
     return min(total, 255)
 
 
-def pythonfmu_host_environment() -> dict:
-    """What a non-Python host needs to run this Python's pythonfmu FMUs (docs/fmus.md):
-    ``{"LD_PRELOAD": path or None, "PYTHONHOME": path, "PYTHONPATH": path, "problems": [...]}``.
-
-    * ``LD_PRELOAD``: this Python's shared libpython (sysconfig LIBDIR / INSTSONAME): pythonfmu's
-      library does not link it, and without it the status shim reports ``undefined symbol:
-      _Py_NoneStruct`` (fmi2Fatal at fmi2Instantiate); None when this Python has none;
-    * ``PYTHONHOME``: ``sys.base_prefix``, the standard library of that libpython;
-    * ``PYTHONPATH``: the site-packages folders that hold numpy and scipy (a venv's are not
-      on the embedded interpreter's path; the FMU carries flexfmu and pythonfmu itself)."""
-    import os
-    import sysconfig
-
-    problems = []
-    libdir, soname = sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("INSTSONAME")
-    lib = os.path.join(libdir, soname) if libdir and soname else None
-    if lib is None or not os.path.isfile(lib) or not sysconfig.get_config_var("Py_ENABLE_SHARED"):
-        problems.append(f"this Python ({sys.executable}) has no shared libpython (LIBDIR {libdir!r}, INSTSONAME "
-                        f"{soname!r}): its pythonfmu FMUs run only inside a Python process (fmpy)")
-        lib = None
-    folders = []
-    for name in ("numpy", "scipy"):
-        try:
-            mod = __import__(name)
-        except ImportError:
-            problems.append(f"{name} is not installed in this Python: the pythonfmu FMUs import it")
-            continue
-        folder = os.path.dirname(os.path.dirname(os.path.abspath(mod.__file__)))
-        if folder not in folders:
-            folders.append(folder)
-    return {"LD_PRELOAD": lib, "PYTHONHOME": sys.base_prefix, "PYTHONPATH": os.pathsep.join(folders),
-            "problems": problems}
-
-
 def cmd_fmu_env(args) -> int:
-    import shlex
-    from importlib import metadata
-
     env = pythonfmu_host_environment()
     names = ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")
     if args.shell:                      # eval "$(flexfmu fmu-env --shell)"
@@ -204,7 +172,7 @@ def cmd_fmu_env(args) -> int:
     for name in ("numpy", "scipy", "fmpy", "pythonfmu", "flexfmu"):
         print(f"{name:11s} {ver(name)}")
     try:
-        from pythonfmu.builder import FmuBuilder
+        from pythonfmu.builder import FmuBuilder     # here: pythonfmu is optional at run time
 
         print(f"pythonfmu binary for this platform: {'yes' if FmuBuilder.has_binary() else 'NO'}")
     except Exception as e:  # noqa: BLE001
@@ -231,42 +199,3 @@ def cmd_fmu_env(args) -> int:
         print(f"  problem: {pr}")
     print("  shell: eval \"$(flexfmu fmu-env --shell)\"")
     return 0
-
-
-def register(sub) -> None:
-    """Add the FMU subcommands to the ``flexfmu`` argument parser's subparsers."""
-    bp = sub.add_parser("build", help="build the FMUs (spacecraft + orbit + controller): native, compiled from C, "
-                                      "by default; pythonfmu with --python")
-    bp.add_argument("spacecraft", nargs="*", help="built-in names or TOML paths (default: every built-in)")
-    bp.add_argument("--out", default=None, metavar="DIR",
-                    help="default fmus/native/ (fmus/native/fmi3/ with --fmi 3; fmus/ with --python): where "
-                         "`flexfmu run --fmus fmus` finds them")
-    bp.add_argument("--no-orbit", action="store_true", help="do not build orbit.fmu")
-    bp.add_argument("--fmi", type=int, choices=(2, 3), default=2,
-                    help="FMI version of the native FMUs (default 2; 3: FMI 3.0 into fmus/native/fmi3/)")
-    kind = bp.add_mutually_exclusive_group()
-    kind.add_argument("--native", action="store_true",
-                      help="native FMUs compiled from C, no Python at run time (the default when a C compiler is "
-                           "present; without one the build falls back to pythonfmu with a warning): the spacecraft "
-                           "as Model Exchange + Co-Simulation, orbit.fmu and controller.fmu as Co-Simulation")
-    kind.add_argument("--python", action="store_true",
-                      help="pythonfmu FMUs (FMI 2.0 co-simulation; need Python, numpy and scipy at run time) "
-                           "into fmus/")
-    bp.set_defaults(func=cmd_build)
-
-    ip = sub.add_parser("inspect", help="model description and variables of an FMU")
-    ip.add_argument("fmu")
-    ip.add_argument("--markdown", action="store_true", help="a Markdown variable table (docs/fmus.md)")
-    ip.set_defaults(func=cmd_inspect)
-
-    vp = sub.add_parser("validate", help="check FMU files (archive, member paths, binary for this platform) and "
-                                         "validate them with fmpy; exit code = number of problems")
-    vp.add_argument("fmu", nargs="+")
-    vp.set_defaults(func=cmd_validate)
-
-    ep = sub.add_parser("fmu-env", help="what a host needs to run the FMUs: nothing for native ones; the "
-                                        "environment variables for the pythonfmu ones, and package versions")
-    ep.add_argument("--shell", action="store_true",
-                    help="print only the pythonfmu FMUs' variables, as export lines "
-                         "(eval \"$(flexfmu fmu-env --shell)\")")
-    ep.set_defaults(func=cmd_fmu_env)

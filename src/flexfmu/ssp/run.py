@@ -1,4 +1,4 @@
-"""``flexfmu run system.ssp``: an imported SSP (:mod:`.ssp_import`) run by flexfmu's
+"""``flexfmu run system.ssp``: an imported SSP (:mod:`.reader`) run by flexfmu's
 master, with the connections' unit conversions and linear transformations applied
 where the value enters the end FMU (:class:`TransformedInputs`)."""
 from __future__ import annotations
@@ -8,7 +8,10 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Callable, Optional
 
-from .ssp_import import open_ssp
+from ..cosim import run as R
+from ..exchange.results import check_format
+from ..outdir import prepare_output
+from .reader import open_ssp
 
 
 class TransformedInputs:
@@ -19,8 +22,6 @@ class TransformedInputs:
     transformed input presents to the connection check (the start connector's FMU unit)."""
 
     def __init__(self, inner, maps: dict, units: Optional[dict] = None):
-        from dataclasses import replace
-
         self._inner, self._maps, self._active = inner, dict(maps), False
         self.variables = dict(inner.variables)
         for n in self._maps:
@@ -64,6 +65,18 @@ def wrap_units(units: dict, transforms: dict, input_units: Optional[dict] = None
     return {n: (TransformedInputs(u, by_inst[n], units_of.get(n)) if n in by_inst else u) for n, u in units.items()}
 
 
+def run(path, overrides=None, *, stop_time: Optional[float] = None, out=None, fmus=None, plots: bool = False,
+        overwrite: bool = False, rebuild: bool = False, progress: Optional[Callable[[float], None]] = None,
+        results_format: Optional[str] = None, fmu_kind: Optional[str] = None):
+    """:func:`flexfmu.cosim.run.run`'s form for an SSP file (what :func:`flexfmu.run` calls for a
+    path ending in .ssp): :func:`run_ssp` into ``out`` or in memory.  ``fmus``, ``rebuild``
+    and ``fmu_kind`` have no effect: the SSP carries its FMUs."""
+    if results_format is not None:
+        check_format(results_format, "results_format")
+    return run_ssp(path, overrides, out_dir=out, progress=progress, stop_time=stop_time, plots=plots,
+                   overwrite=overwrite, results_format=results_format)
+
+
 def run_ssp(path, overrides=None, *, out_dir=None, progress: Optional[Callable[[float], None]] = None,
             stop_time: Optional[float] = None, plots: bool = True, overwrite: bool = False,
             results_format: Optional[str] = None):
@@ -71,9 +84,6 @@ def run_ssp(path, overrides=None, *, out_dir=None, progress: Optional[Callable[[
     summary.json, plots) or, with ``out_dir`` None, in memory.  ``overrides`` use the names
     of ``flexfmu run --set`` (instances are the SSP's components).  Returns the RunSummary;
     what the SSP holds without effect on the run is in the summary's warnings."""
-    from ..cosim import run as R
-    from ..outdir import prepare_output
-
     with open_ssp(path, overrides, stop_time) as system:
         sc = system.scenario
         period, T = R._times(sc, stop_time)
@@ -98,8 +108,6 @@ def run_ssp(path, overrides=None, *, out_dir=None, progress: Optional[Callable[[
 
 
 def _master(system, T: float):
-    from ..cosim import run as R
-
     sc = system.scenario
     with R._noted(sc):
         units = R._load_units(sc, Path(system.folder), False, fmu_paths=system.fmu_paths)

@@ -17,7 +17,7 @@ mapping transformations, components other than co-simulation FMUs, connections
 to the system's own connectors, a start time other than 0.  Graphics and
 annotations of other tools have no effect on a run; they are listed in the
 run's warnings (``notes``), never dropped without a word.  The flexfmu
-annotation (:mod:`.ssp_annotation`) gives the master settings; an SSP without
+annotation (:mod:`.annotation`) gives the master settings; an SSP without
 it needs ``--set experiment.step=SECONDS``.
 """
 from __future__ import annotations
@@ -31,10 +31,13 @@ from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Optional
 
-from ..config.errors import ConfigError, Problem
-from .ssp_annotation import NS as FX, TYPE as FX_TYPE
-from .ssp_schema import NS, errors as schema_errors
-from .ssp_units import BASES, UnitDef, UnitMismatch, compose, conversion, from_fmi
+from ..problems import ConfigError, Problem
+from ..cosim.run import override_pairs
+from ..cosim.scenario import scenario_from_dict
+from ..fmi.fmufile import FMUFileError, member_path_problems, read_description
+from .annotation import NS as FX, TYPE as FX_TYPE
+from .schema import NS, errors as schema_errors
+from .units import BASES, UnitDef, UnitMismatch, compose, conversion, from_fmi
 
 SSD_NAME = "SystemStructure.ssd"
 SSD, SSC, SSV = NS["ssd"], NS["ssc"], NS["ssv"]
@@ -99,7 +102,6 @@ class ImportedSystem:
 def open_ssp(path, overrides=None, stop_time: Optional[float] = None):
     """The :class:`ImportedSystem` of the SSP file ``path`` (extracted into a temporary
     folder, removed on exit); SspError for every problem found, together."""
-    from ..cosim.run import override_pairs
 
     overrides = override_pairs(overrides)          # a mapping, pairs or "NAME=VALUE" strings
     folder = Path(tempfile.mkdtemp(prefix="flexfmu_ssp_"))
@@ -116,7 +118,6 @@ def read_ssp(path, folder: Path, overrides=None, stop_time: Optional[float] = No
 
 
 def _extract(path: Path, folder: Path) -> None:
-    from ..fmi.fmufile import member_path_problems
 
     file = str(path)
     if not path.is_file():
@@ -183,7 +184,7 @@ class _Reader:
                 nested_system = child.tag == f"{{{SSD}}}System" and el.tag == f"{{{SSD}}}Elements"
                 if child.tag not in SUPPORTED or nested_system:
                     local = child.tag.rpartition("}")[2]
-                    self.add(child, WHY.get(local, f"element not supported by flexfmu"), doc)
+                    self.add(child, WHY.get(local, "element not supported by flexfmu"), doc)
                     continue
                 walk(child)
         if root.tag not in SUPPORTED:
@@ -217,7 +218,6 @@ class _Reader:
 
     # -- the system -------------------------------------------------------------------------------
     def read(self, overrides, stop_time) -> ImportedSystem:
-        from ..cosim.scenario import scenario_from_dict
 
         root = self.parse(SSD_NAME, "ssd")
         self.units = self.read_units(root, SSD_NAME)
@@ -272,7 +272,6 @@ class _Reader:
         return out
 
     def component(self, el, name: str):
-        from ..fmi.fmufile import FMUFileError, read_description
 
         src = self.resolve(el.get("source", ""), el)
         if src is None:

@@ -13,10 +13,15 @@ from __future__ import annotations
 
 import sys
 
+from ..batch.runner import check_workers, run_batch
+from ..batch.spec import load_batch
+from ..problems import ConfigError, Problem
+
 MAX_EXIT_FAILED = 100
 
 
 def register(sub) -> None:
+    """The ``batch`` subcommand."""
     bp = sub.add_parser("batch", help="run a batch of scenario variants (sweep, Monte Carlo) on a local pool or Dask",
                         description="Run the members of a batch file (docs/batches.md) and write DIR/batch.parquet, "
                                     "DIR/batch.csv, DIR/batch.json, DIR/plots/ and DIR/members/<id>/.")
@@ -35,10 +40,6 @@ def register(sub) -> None:
 
 
 def cmd_batch(args) -> int:
-    from ..config.errors import ConfigError, Problem
-    from .runner import check_workers, run_batch
-    from .spec import load_batch
-
     spec = load_batch(args.file)
     check_workers(args.workers)
     if args.dry_run:
