@@ -18,21 +18,19 @@ import collections
 from pathlib import Path
 from typing import NamedTuple
 
+import pytest
+
 import flexfmu
 
 ROOT = Path(flexfmu.__file__).resolve().parent          # src/flexfmu
 
 #: cycles between packages that remain, each as the set of nodes of one strongly connected
 #: component, and why.  The test holds the graph's cycles equal to this set: a new cycle fails,
-#: and so does a listed one that is gone (remove it here).
-#:  - config, dynamics, loads and native: the loads package holds both load descriptions
-#:    (read by config: Load, from_mapping, check_in) and their physics (built on the dynamics),
-#:    the dynamics ask it for the loads' auxiliary states and descriptions, config.loader
-#:    builds the model to check the loads' coordinate names, and dynamics.linear runs the
-#:    compiled core (native), which packs the dynamics' model.  Splitting the load
-#:    descriptions from their physics, the loader's coordinate names from the build, and
-#:    giving the linearization its core from above removes it.
-REMAINING: set = {frozenset({"config", "dynamics", "loads", "native"})}
+#: and so does a listed one that is gone (remove it here).  None remain: the load descriptions
+#: live in config (config.loads, config.environment), the coordinate names of a description in
+#: config.members, and the compiled core registers itself in dynamics.compiled (native imports
+#: the dynamics, not the reverse).
+REMAINING: set = set()
 
 #: packages the dynamics must not import (issue 15), directly or through another package
 ABOVE_DYNAMICS = ("fmi", "cosim", "cli")
@@ -176,6 +174,47 @@ def test_no_import_cycles_between_packages():
     msg = "".join(f"\nimport cycle between {', '.join(sorted(c))}:\n{lines(ES, c)}" for c in sorted(new, key=sorted))
     assert not new, msg
     assert not gone, f"cycles listed in REMAINING are gone, remove them there: {[sorted(c) for c in gone]}"
+
+
+#: the layers under the load physics and the compiled core, and what each must not reach
+#: (directly or through another package): the descriptions (config) below the reference
+#: equations (dynamics), both below the kernel (native) and the load physics (loads)
+BELOW = {"config": ("dynamics", "loads", "native"), "dynamics": ("loads", "native")}
+
+
+@pytest.mark.parametrize("low", sorted(BELOW))
+def test_the_descriptions_and_the_reference_stay_below_the_physics_and_the_kernel(low):
+    via = reachable(G, low)
+    bad = [p for p in BELOW[low] if p in via]
+    assert not bad, f"{low} reaches {bad}:\n" + lines(ES, set(via))
+
+
+def test_the_compiled_core_registers_itself_with_the_dynamics():
+    """dynamics.linear runs on the core flexfmu.native registers in dynamics.compiled: importing
+    the dynamics does not import it; the first need loads it by name (compiled.PROVIDER); with no
+    provider "auto" is the reference and "c" says why."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "import flexfmu.dynamics.linear as L, flexfmu.dynamics.compiled as C\n"
+            "from flexfmu.config import load_spacecraft\n"
+            "from flexfmu.dynamics.structure import build\n"
+            "print('imported:', 'flexfmu.native' in sys.modules)\n"
+            "m = build(load_spacecraft('sfu'))\n"
+            "C.PROVIDER = 'flexfmu.no_such_kernel'\n"
+            "assert C.core_for(m, 'auto') is None and C.core_for(m, 'python') is None\n"
+            "try:\n    C.core_for(m, 'c')\nexcept RuntimeError as e:\n    print('c:', e)\n"
+            "try:\n    C.core_for(m, 'fast')\nexcept ValueError as e:\n    print('fast:', e)\n"
+            "C.PROVIDER = 'flexfmu.native'\n"
+            "core = C.core_for(m, 'auto')\n"
+            "import flexfmu.native as N\n"
+            "print('registered:', C._KERNEL['core'] is N.Core, isinstance(core, N.Core))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "imported: False" in out, out
+    assert "c: engine 'c': the compiled core is not loaded (import flexfmu.native" in out, out
+    assert "fast: engine must be 'auto', 'c' or 'python', got 'fast'" in out, out
+    assert "registered: True True" in out, out
 
 
 def test_dynamics_imports_nothing_from_fmi_cosim_or_cli():

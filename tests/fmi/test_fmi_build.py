@@ -40,7 +40,7 @@ def test_model_description_is_complete(fmus, name):
         assert v.variability != "continuous" or v.type == "Real"
     outputs = [v for v in md.modelVariables if v.causality == "output"]
     assert {u.variable.name for u in md.outputs} == {v.name for v in outputs}
-    if name != "controller":
+    if name == "orbit":
         assert all(u.dependencies == [] for u in md.outputs)      # no direct feed-through
     assert {u.variable.name for u in md.initialUnknowns} == {v.name for v in outputs}
 

@@ -66,7 +66,8 @@ def test_the_interface_is_the_fmi2_fmus_plus_time_and_the_event_indicator(native
     deps3 = {u.variable.name: sorted(d.name for d in u.dependencies) for u in md3.derivatives}
     assert deps2 == deps3 and len(deps3) == md3.numberOfContinuousStates == md2.numberOfContinuousStates
     assert [u.variable.name for u in md3.outputs] == [u.variable.name for u in md2.outputs]
-    assert all(u.dependencies == [] for u in md3.outputs)
+    outs2 = {u.variable.name: sorted(d.name for d in u.dependencies) for u in md2.outputs}
+    assert {u.variable.name: sorted(d.name for d in u.dependencies) for u in md3.outputs} == outs2
     assert [u.variable.name for u in md3.eventIndicators] == ["tumble_margin"]
 
 

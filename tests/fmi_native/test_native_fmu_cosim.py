@@ -306,8 +306,8 @@ def test_a_non_finite_input_is_refused_by_name_and_the_instance_steps_again(make
 
 
 def test_outputs_refer_to_the_inputs_of_the_last_step(make):
-    """No feed-through (ModelStructure Outputs dependencies=""): setting an input after a step
-    does not change the outputs until the next step."""
+    """Co-simulation: setting an input after a step does not change the outputs until the next
+    step (the declared input dependencies are model exchange's, an over-approximation here)."""
     i = make().init()
     i.set(torque_ctrl_y=0.5)
     i.step(1.0)

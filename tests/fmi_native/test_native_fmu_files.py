@@ -66,7 +66,7 @@ def _unknowns(root, section, names=None):
 def test_the_interface_is_the_pythonfmu_fmus(native_fmus, tmp_path):
     """Every variable of the pythonfmu spacecraft FMU (the modelDescription the pythonfmu
     builder writes from the same slave) with the same value reference, causality,
-    variability, initial, start, unit and description; the same Outputs and
+    variability, initial, start, unit and description; the same Outputs (inputs) and
     InitialUnknowns."""
     from flexfmu.fmi.build import model_description_xml
     from flexfmu.fmi.native_build import _slave, _source_text
@@ -75,7 +75,8 @@ def test_the_interface_is_the_pythonfmu_fmus(native_fmus, tmp_path):
     slave = _slave(text, tmp_path)
     ref = ET.fromstring(model_description_xml(
         model_name="x", model_identifier="x", guid="{0}", description="x", variables=slave.variable_table(),
-        initial_deps=slave.initial_dependencies(), log_categories=[], default_experiment={"startTime": 0.0},
+        initial_deps=slave.initial_dependencies(), output_deps=slave.output_dependencies(), log_categories=[],
+        default_experiment={"startTime": 0.0},
         generation_tool="x"))
     with zipfile.ZipFile(native_fmus["sfu"]) as z:
         nat = ET.fromstring(z.read("modelDescription.xml"))
@@ -86,7 +87,9 @@ def test_the_interface_is_the_pythonfmu_fmus(native_fmus, tmp_path):
         ta, tb = sv[0], b[name][0]
         assert ta.tag == tb.tag and ta.attrib == tb.attrib, name
     outputs = [n for n, sv in a.items() if sv.get("causality") == "output"]
-    assert _unknowns(nat, "Outputs") == _unknowns(ref, "Outputs") == {n: [] for n in outputs}
+    # the same inputs per output; the native FMU lists the model-exchange states as well
+    nat_inputs = {n: [d for d in deps if not d.startswith("state.")] for n, deps in _unknowns(nat, "Outputs").items()}
+    assert nat_inputs == _unknowns(ref, "Outputs") and "torque_ctrl_y" in nat_inputs["alpha_y"]
     assert _unknowns(nat, "InitialUnknowns", outputs) == _unknowns(ref, "InitialUnknowns", outputs)
 
 

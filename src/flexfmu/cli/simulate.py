@@ -82,6 +82,8 @@ def _simulate_loads(args, sc, model) -> tuple:
 def _simulate_control(args, sc, model, engine: str) -> tuple:
     """(ControlSpec, Controller) of the spacecraft's [control] table and --control /
     --sample-period, (None, None) without a controller; the closed loop needs the core."""
+    if getattr(sc, "control", None) is None and args.control is None and args.sample_period is None:
+        return None, None                         # no controller: do not import scipy (0.4 s of a run)
     from ..closed_loop import control_for_run     # here: flexfmu.control imports scipy.linalg (a fast --help)
     from ..control import Controller, law_of
 

@@ -27,7 +27,10 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 from ..orbit import R_EARTH
+from . import members as member_kinds
 from .control import control_from_mapping
+from .environment import from_mapping as env_from_mapping
+from .loads import check_coordinates, from_mapping as load_from_mapping
 from .model import (
     CENTRAL,
     CentralBeam,
@@ -733,26 +736,22 @@ def _tree_problems(ctx: _Ctx, members: list, points: list, wheels: list,
 
 def _loads(ctx: _Ctx, raw: list) -> list:
     """The [[loads]] tables as flexfmu.loads.Load (problems under 'loads[i]'); bad ones left out."""
-    from ..loads.table import from_mapping
-
     out = []
     for i, d in enumerate(raw):
         try:
-            out.append(from_mapping(d, f"loads[{i}]"))
+            out.append(load_from_mapping(d, f"loads[{i}]"))
         except ConfigError as e:
             ctx.problems.extend(e.problems)
     return out
 
 
 def _env_loads(ctx: _Ctx, top: "_Table", table: str) -> list:
-    """The [[environment]] / [[actuators]] tables as load descriptions (flexfmu.loads.registry;
+    """The [[environment]] / [[actuators]] tables as load descriptions (flexfmu.config.environment;
     problems under 'environment[i]' / 'actuators[i]'); bad ones left out."""
-    from ..loads.registry import from_mapping
-
     out = []
     for i, d in enumerate(_array_of_tables(ctx, top, table)):
         try:
-            out.append(from_mapping(d, f"{table}[{i}]", table))
+            out.append(env_from_mapping(d, f"{table}[{i}]", table))
         except ConfigError as e:
             ctx.problems.extend(e.problems)
     return out
@@ -771,13 +770,11 @@ def _control(ctx: _Ctx, top: "_Table"):
 
 def _load_coordinates(ctx: _Ctx, spacecraft: Spacecraft) -> None:
     """Unknown coordinates of the loads (key 'loads[i].coordinate', with a did-you-mean): the
-    coordinate names come from the built model, so it is built only when a load names one."""
+    coordinate names come from the description (config.members.coordinate_names, the names
+    the built model gives them), checked only when a load names one."""
     if not any(ld.coordinate is not None for ld in spacecraft.loads):
         return
-    from ..dynamics.structure import build
-    from ..loads.table import check_coordinates
-
-    names = [c.name for c in build(spacecraft).layout.coordinates]
+    names = member_kinds.coordinate_names(spacecraft)
     try:
         check_coordinates(spacecraft.loads, names)
     except ConfigError as e:

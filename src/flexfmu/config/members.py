@@ -227,3 +227,40 @@ register(MemberKind(
     "plate", "a flexible plate strip of a width across member y (its width gives the twist inertia)",
     directions=ALL_DIRECTIONS, section_keys=frozenset({"width", "polar_inertia_per_length"}),
     section=lambda m: box_section(m, m.width, 0.0), refusals={"thickness": _THIN}))
+
+
+# --------------------------------------------------------------------------- coordinates
+def coordinate_rows(sc) -> list[tuple]:
+    """The generalized coordinates of a component-mode spacecraft ``sc`` in state order, each
+    as (name, member, kind, order, symmetric) (the fields of
+    :class:`flexfmu.dynamics.layout.Coordinate`): central beam, then each member (joint
+    first, then its kind's directions in :data:`DIRECTIONS` order).  From the description
+    alone, so the loader can check names against them without building the model."""
+    from .model import CENTRAL          # model.py imports this module
+
+    rows: list[tuple] = []
+    beam = sc.central.beam
+    if beam is not None:
+        for kind, cnt, tag in (("bending_y", beam.modes.y, "y"), ("bending_z", beam.modes.z, "z")):
+            for i in range(cnt):
+                # alternate symmetric / antisymmetric about O_c (both halves cantilevered there)
+                rows.append((f"{CENTRAL}.{tag}{i + 1}", CENTRAL, kind, i // 2 + 1, i % 2 == 0))
+    for m in sc.members:
+        if m.joint.type == "hinge":
+            rows.append((f"{m.name}.hinge", m.name, "hinge", 0, True))
+        elif m.joint.type == "slider":
+            rows.append((f"{m.name}.slide", m.name, "slider", 0, True))
+        has = kind_of(m).directions          # none for a rigid kind
+        for d in DIRECTIONS:
+            if d.kind in has:
+                for r in range(1, getattr(m.modes, d.modes) + 1):
+                    rows.append((f"{m.name}.{d.tag}{r}", m.name, d.kind, r, True))
+    return rows
+
+
+def coordinate_names(sc) -> list[str]:
+    """The names of ``sc``'s generalized coordinates in state order: :func:`coordinate_rows`'
+    names, or S1 .. S<count> with ``[system_modes]`` (the system-mode method's coordinates)."""
+    if getattr(sc, "system_modes", None) is not None:
+        return [f"S{k + 1}" for k in range(sc.system_modes.count)]
+    return [r[0] for r in coordinate_rows(sc)]

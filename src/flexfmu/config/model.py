@@ -22,6 +22,8 @@ from ..orbit import MU_EARTH, R_EARTH
 from . import members as member_kinds
 from ..problems import Collector, ConfigError
 from .control import ControlSpec
+from .environment import check_in as check_loads_in
+from .loads import Load
 
 CENTRAL = "Bc"
 MEMBER_TYPES = member_kinds.names()          # the built-in kinds; member_kinds.register adds others
@@ -807,14 +809,12 @@ class Spacecraft:
     description: str = ""
     system_modes: Optional[SystemModes] = None
     loads: tuple = ()
-    environment: tuple = ()     # [[environment]]: flexfmu.loads.registry ENVIRONMENT descriptions (srp, drag, ...)
-    actuators: tuple = ()       # [[actuators]]: flexfmu.loads.registry ACTUATORS descriptions (thruster)
+    environment: tuple = ()     # [[environment]]: config.environment DESCRIPTIONS (srp, drag, ...)
+    actuators: tuple = ()       # [[actuators]]: config.environment DESCRIPTIONS (thruster, cmg)
     control: Optional[object] = None   # [control]: flexfmu.config.control.ControlSpec, the law of flexfmu simulate
 
     def __post_init__(self):
         c = Collector(self)
-        from ..loads.table import Load      # here: flexfmu.loads imports the dynamics, which import this module
-
         c.check(self.control is None or isinstance(self.control, ControlSpec), "control",
                 f"must be a flexfmu.config.control.ControlSpec or None, got {type(self.control).__name__}")
 
@@ -864,12 +864,10 @@ class Spacecraft:
                       "supported (their geometry would stay at the initial length)")
             elif p.member == CENTRAL or self._hangs_from_central(by_name[p.member], by_name):
                 self._on_elastic_line(c, f"points[{i}].position", p.member, p.position, by_name)
-        if self.environment or self.actuators:      # environment and actuator loads (flexfmu.loads.registry)
-            from ..loads.registry import check_in
-
+        if self.environment or self.actuators:      # environment and actuator loads (config.environment)
             object.__setattr__(self, "environment", tuple(self.environment))
             object.__setattr__(self, "actuators", tuple(self.actuators))
-            check_in(self, c)
+            check_loads_in(self, c)
         c.raise_if_any()
 
     @staticmethod

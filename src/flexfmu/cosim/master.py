@@ -548,9 +548,12 @@ class Master:
     def _settle(self) -> None:
         """At a communication point: give units with direct feedthrough their
         inputs at this time (so their outputs are consistent), then sample the
-        coupling history."""
+        coupling history.  A unit that tumbled in this step is left alone: its step failed
+        (FMI 2.0 allows no fmi2SetReal in that state), the run ends with its verdict."""
+        tumbled = {name for name, _ in self._tumbles}
         for n in self._settle_units:
-            self._pull_inputs(n, exact=True)
+            if n not in tumbled:
+                self._pull_inputs(n, exact=True)
         self._sample_history()
 
     def _sample_history(self) -> None:

@@ -6,7 +6,8 @@ inputs u = [torque (3, B, N m), Q (n), wheel motor torques]; outputs y = x_e.
 
 A and B are central-difference Jacobians of the nonlinear map
 x_e -> x_e' (the right-hand side through the Euler-angle kinematics: the
-compiled core's, ``flexfmu.native.Core.derivative``, when it is available,
+compiled core's, ``flexfmu.native.Core.derivative``, when it is available
+(flexfmu.native registers it in :mod:`flexfmu.dynamics.compiled`),
 else the reference :func:`flexfmu.dynamics.eom.evaluate`; the two agree to
 1e-12), verified against the nonlinear model's small-amplitude response in
 the tests.  The default operating point is the
@@ -24,9 +25,11 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.optimize import root
 
+from . import compiled
 from .attitude import dcm_to_euler, dcm_to_quat, euler_rate_matrix, euler_rate_matrix_dot, euler_to_dcm, quat_to_dcm
 from .eom import Inputs, evaluate, lengths_at
 from .structure import SystemModel
+from ..config.environment import describe_loads
 from ..orbit import HeldRates
 
 
@@ -59,16 +62,9 @@ class LinearModel:
 
 def _core_or_none(model: SystemModel, engine: str):
     """The compiled core of ``model`` for engine "auto" (when available) or "c" (required);
-    None for "python" or when "auto" finds no core."""
-    if engine not in ("auto", "c", "python"):
-        raise ValueError(f"engine must be 'auto', 'c' or 'python', got {engine!r}")
-    if engine == "python":
-        return None
-    from .. import native
-
-    if engine == "auto" and not native.available():
-        return None
-    return native.Core(model)              # engine "c" without a core: NativeUnavailable says why
+    None for "python" or when "auto" finds no core.  The core is the one flexfmu.native
+    registers (flexfmu.dynamics.compiled: the kernel imports the dynamics, not the reverse)."""
+    return compiled.core_for(model, engine)
 
 
 class EulerForm:
@@ -234,8 +230,6 @@ def linearize(model: SystemModel, orbit, t: float = 0.0, xe: Optional[np.ndarray
     the right-hand side used (see :class:`EulerForm`)."""
     sc = model.spacecraft
     if getattr(sc, "environment", ()) or getattr(sc, "actuators", ()):     # not silently linearized without them
-        from ..loads.registry import describe_loads
-
         raise ValueError(f"{sc.name}: [[environment]] / [[actuators]] loads (flexfmu.loads.registry) are not "
                          f"linearized ({describe_loads(sc)}): they depend on time through the orbit position and "
                          "their constant part moves the equilibrium; remove them to linearize the structure")

@@ -29,10 +29,11 @@ from typing import Optional
 import numpy as np
 
 from ..config import members as member_kinds
+from ..config.environment import aux_rows
 from ..config.model import CENTRAL, Member, Spacecraft
 from .attitude import rot_z
 from .eig import generalized_eigh
-from .layout import Coordinate, StateLayout
+from .layout import AuxState, Coordinate, StateLayout
 from . import shapes
 
 E1, E2, E3 = np.eye(3)
@@ -317,25 +318,9 @@ def _cross_section(m: Member):
 # --------------------------------------------------------------------------- build
 def coordinates_of(sc: Spacecraft) -> list[Coordinate]:
     """Generalized coordinates in state order: central beam, then each member
-    (joint first, then modes y, z, torsion, axial)."""
-    coords: list[Coordinate] = []
-    beam = sc.central.beam
-    if beam is not None:
-        for kind, cnt, tag in (("bending_y", beam.modes.y, "y"), ("bending_z", beam.modes.z, "z")):
-            for i in range(cnt):
-                # alternate symmetric / antisymmetric about O_c (both halves cantilevered there)
-                coords.append(Coordinate(f"{CENTRAL}.{tag}{i + 1}", CENTRAL, kind, i // 2 + 1, i % 2 == 0))
-    for m in sc.members:
-        if m.joint.type == "hinge":
-            coords.append(Coordinate(f"{m.name}.hinge", m.name, "hinge"))
-        elif m.joint.type == "slider":
-            coords.append(Coordinate(f"{m.name}.slide", m.name, "slider"))
-        has = member_kinds.kind_of(m).directions          # none for a rigid kind
-        for d in member_kinds.DIRECTIONS:
-            if d.kind in has:
-                for r in range(1, getattr(m.modes, d.modes) + 1):
-                    coords.append(Coordinate(f"{m.name}.{d.tag}{r}", m.name, d.kind, r))
-    return coords
+    (joint first, then modes y, z, torsion, axial): the rows of
+    :func:`flexfmu.config.members.coordinate_rows`."""
+    return [Coordinate(*row) for row in member_kinds.coordinate_rows(sc)]
 
 
 _AXIS = {d.kind: d.axis for d in member_kinds.DIRECTIONS}
@@ -367,9 +352,8 @@ def build(sc: Spacecraft) -> SystemModel:
 def _build_members(sc: Spacecraft) -> SystemModel:
     """build() of a central body with members (the component-mode method)."""
     coords = coordinates_of(sc)
-    from ..loads.registry import aux_states     # the loads' auxiliary states (thermal lag, thruster delta-v)
-
-    layout = StateLayout(tuple(coords), tuple(w.name for w in sc.wheels), aux_states(sc))
+    aux = tuple(AuxState(*row) for row in aux_rows(sc))     # the loads' states (thermal lag, thruster delta-v)
+    layout = StateLayout(tuple(coords), tuple(w.name for w in sc.wheels), aux)
     n = layout.n
     stiff = sc.options.stiffening
     nq = sc.options.quadrature

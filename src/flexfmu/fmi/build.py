@@ -21,7 +21,7 @@ Steps per FMU:
 3. rewrite ``modelDescription.xml``: causality/variability/initial valid for
    every variable, descriptions, SI ``<UnitDefinitions>`` (rad with a ``deg``
    display unit), ``<DefaultExperiment>``, ``<ModelStructure>`` with
-   ``<Outputs>`` (no direct feed-through: ``dependencies=""``) and
+   ``<Outputs>`` (the inputs each output depends on, from the slave's ``output_dependencies``) and
    ``<InitialUnknowns>`` (true dependencies), state get/set/serialize
    capabilities, and a GUID hashed from the content (script, resources,
    variable list) so that rebuilding the same source gives the same GUID;
@@ -194,7 +194,8 @@ def model_description_xml(*, model_name: str, model_identifier: str, guid: str, 
         o = SubElement(ms, "Outputs")
         for v in outs:
             deps = sorted(index[d] for d in (output_deps or {}).get(v["name"], []))
-            SubElement(o, "Unknown", index=str(index[v["name"]]), dependencies=" ".join(map(str, deps)))
+            kinds = {"dependenciesKind": " ".join(["dependent"] * len(deps))} if deps else {}   # no structure
+            SubElement(o, "Unknown", index=str(index[v["name"]]), dependencies=" ".join(map(str, deps)), **kinds)
         iu = SubElement(ms, "InitialUnknowns")
         for v in outs:
             deps = sorted(index[d] for d in initial_deps.get(v["name"], []))

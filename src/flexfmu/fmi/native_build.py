@@ -486,6 +486,11 @@ def _tables(text, file, sc, slave) -> _Tables:
     deps = _derivative_dependencies(model, inputs, env, orbit)
     for d, (dx, du) in zip(derivs, deps):
         d["dependencies"] = [states[j]["name"] for j in dx] + [inputs[j][0] for j in du]
+    out_deps = slave.output_dependency_table()      # the pythonfmu FMU's inputs, plus the states
+    for v in slave_vars:
+        if v["causality"] == "output":
+            dx, du = out_deps[v["name"]]
+            v["dependencies"] = [states[j]["name"] for j in dx] + list(du)
     return _Tables(model=model, variables=slave_vars + states + derivs, n_slave=len(slave_vars), inputs=inputs,
                    params=params, outputs=outputs, var_kind=var_kind, state_names=[s["name"] for s in states],
                    atol=absolute_tolerances(model), nominal=_nominals(model, theta0), tips=tips, tip_shape=tip_shape,
@@ -686,8 +691,10 @@ def _model_description(tb: _Tables, *, guid, model_identifier, model_name, descr
     derivs = [v for v in tb.variables if v.get("derivative_of")]
     states = [v for v in tb.variables if v["name"].startswith("state.")]
     o = SubElement(ms, "Outputs")
-    for v in outs:      # as the pythonfmu FMU: no direct feed-through at a communication point
-        SubElement(o, "Unknown", index=str(index[v["name"]]), dependencies="")
+    for v in outs:      # the states and inputs of model exchange (the pythonfmu FMU: its inputs)
+        deps = sorted(index[n] for n in v["dependencies"])
+        kinds = {"dependenciesKind": " ".join(["dependent"] * len(deps))} if deps else {}   # no structure
+        SubElement(o, "Unknown", index=str(index[v["name"]]), dependencies=" ".join(map(str, deps)), **kinds)
     d = SubElement(ms, "Derivatives")
     for v in derivs:
         deps = sorted(index[n] for n in v["dependencies"])

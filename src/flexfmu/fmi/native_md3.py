@@ -9,8 +9,8 @@ references, causalities, variabilities, units, descriptions and start values), a
 * ``tumble_margin``: the event indicator's variable, ``tumble_limit - max(|pitch|, |roll|,
   |yaw|)`` [rad] (FMI 3.0 declares event indicators as variables in ``<ModelStructure>``).
 
-``<ModelStructure>``: ``<Output>`` as the FMI 2.0 FMU (no dependencies: the co-simulation
-outputs refer to the inputs of the last step), ``<ContinuousStateDerivative>`` with the
+``<ModelStructure>``: ``<Output>`` as the FMI 2.0 FMU (the continuous states and inputs each
+output depends on, ``dependenciesKind`` "dependent"), ``<ContinuousStateDerivative>`` with the
 dependencies the builder found by perturbation (value references of states and inputs),
 ``<InitialUnknown>`` for the outputs (their initial dependencies) and the states and
 derivatives (no attribute: they depend on every parameter), ``<EventIndicator>``.
@@ -76,8 +76,11 @@ def model_description_3(variables: list[dict], *, units_xml, units: dict, token:
     outs = [v for v in by_vr if v["causality"] == "output"]
     derivs = [v for v in by_vr if v.get("derivative_of")]
     states = [vv for vv in by_vr if vv["name"] in {d["derivative_of"] for d in derivs}]
-    for v in outs:      # as the FMI 2.0 FMU: no direct feed-through at a communication point
-        SubElement(ms, "Output", valueReference=str(v["valueReference"]), dependencies="")
+    for v in outs:      # as the FMI 2.0 FMU: the states and inputs of model exchange
+        deps = sorted(vr[n] for n in v["dependencies"])
+        kinds = {"dependenciesKind": " ".join(["dependent"] * len(deps))} if deps else {}   # no structure
+        SubElement(ms, "Output", valueReference=str(v["valueReference"]), dependencies=" ".join(map(str, deps)),
+                   **kinds)
     for v in derivs:
         deps = sorted(vr[n] for n in v["dependencies"])
         SubElement(ms, "ContinuousStateDerivative", valueReference=str(v["valueReference"]),

@@ -20,7 +20,9 @@ Variables (``docs/fmus.md``): inputs ``torque_dist_x/y/z``, ``torque_ctrl_x/y/z`
 [N.m], the environment and actuator loads' ``<load>.<input>`` (the table of
 :func:`flexfmu.fmi.parameters.spacecraft_inputs`); parameters: the table of
 :func:`flexfmu.fmi.parameters.spacecraft_parameters`; outputs: every
-:func:`flexfmu.dynamics.outputs.output_specs` name.  The loads are evaluated by the compiled
+:func:`flexfmu.dynamics.outputs.output_specs` name, each declared (``<ModelStructure><Outputs>``)
+with the inputs it depends on (:meth:`SpacecraftSlave.output_dependency_table`, measured; the
+native FMU adds the states).  The loads are evaluated by the compiled
 core only (the Python path refuses them at initialization); the ``[[loads]]`` time tables are
 added to the torque and force inputs, the steps cut at their break times.
 
@@ -139,6 +141,48 @@ class SpacecraftSlave(Fmi2Slave):
                 if c:
                     out[s.name].append(name)
         return out
+
+    def output_dependency_table(self) -> dict:
+        """Output name -> (state indices, input names) its value depends on at fixed time
+        (``<ModelStructure><Outputs>``: in model exchange outputs are functions of the continuous
+        states and inputs).  Found by perturbing each state component and each input at one
+        generic state per probe time (start, mid- and end of each deployment), the union kept:
+        an output whose value does not change bit for bit does not depend on it."""
+        model = self._model
+        lay = model.layout
+        rng = np.random.default_rng(11)
+        times = {self._t0}
+        for dm in model.deploying:
+            if dm.profile is not None:       # a member's regimes: stowed, deploying, deployed
+                p = dm.profile
+                times |= {p.start + 0.5 * p.duration, p.start + p.duration + 1.0}
+        names = list(self._u)
+        dep_x = np.zeros((len(self._specs), lay.size), bool)
+        dep_u = np.zeros((len(self._specs), len(names)), bool)
+
+        def changed(a, b):
+            return ~((a == b) | (np.isnan(a) & np.isnan(b)))
+
+        for t in sorted(times):
+            x = self._x + 0.05 * rng.standard_normal(lay.size)
+            x[lay.quaternion] = [1.0, 0.02, -0.03, 0.01] + 0.01 * rng.standard_normal(4)
+            x[lay.quaternion] /= np.linalg.norm(x[lay.quaternion])
+            x[lay.omega] *= 0.01
+            u = {n: (v or 0.1) * (1.0 + 0.1 * rng.standard_normal()) for n, v in self._u.items()}
+            y0 = self._eval(x, u, t)
+            for j in range(lay.size):
+                xp = x.copy()
+                xp[j] += 1e-4 * max(1.0, abs(x[j]))
+                dep_x[:, j] |= changed(y0, self._eval(xp, u, t))
+            for j, n in enumerate(names):
+                dep_u[:, j] |= changed(y0, self._eval(x, dict(u, **{n: u[n] * 1.01}), t))   # u[n] != 0
+        return {s.name: ([int(j) for j in np.flatnonzero(dep_x[i])], [names[j] for j in np.flatnonzero(dep_u[i])])
+                for i, s in enumerate(self._specs)}
+
+    def output_dependencies(self) -> dict:
+        """Output name -> the inputs it depends on directly (the inputs of
+        :meth:`output_dependency_table`; a co-simulation FMU lists no states)."""
+        return {n: inputs for n, (_, inputs) in self.output_dependency_table().items()}
 
     def _set_input(self, name, value):
         self._u[name] = float(value)

@@ -28,12 +28,11 @@ TOML: ``[[actuators]] kind = "cmg"`` with the keys of :class:`ControlMomentGyro`
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-from ..problems import Collector
-from .envbase import Accumulator, Context, PointRequest, Probes, Resolved, check_member, finite, number, unit, vec3
+from ..config.environment import ControlMomentGyro  # noqa: F401  (its description, re-exported)
+from .envbase import Accumulator, Context, Probes, Resolved, finite, unit
 
 KIND = "cmg"
 #: C parameter layout (c/loads/fl_cmg.c): J Omega, g[3], a0[3]
@@ -43,66 +42,6 @@ INPUT_META = {"gimbal_angle": ("rad", "gimbal angle delta_e at gimbal_epoch: del
               "gimbal_rate": ("rad/s", "gimbal rate delta' (held)"),
               "gimbal_epoch": ("s", "epoch t_e of gimbal_angle")}
 FMU_PARAMETERS = (("momentum", ("par", 0), "N.m.s", "rotor angular momentum J Omega", ""),)
-
-
-@dataclass(frozen=True)
-class ControlMomentGyro:
-    """``rotor_inertia`` J [kg m^2] spinning at ``speed`` Omega [rad/s] about ``spin_axis`` a0
-    (Bc frame) at gimbal angle 0, turned about ``gimbal_axis`` g (Bc frame, perpendicular to
-    a0); ``gimbal_angle`` delta0 [rad] at t = 0, ``rate`` [rad/s] over the intervals ``on``
-    (pairs [t0, t1] [s]; empty: always).  ``member``: only ``Bc``."""
-
-    rotor_inertia: float = 0.0
-    speed: float = 0.0
-    name: str = ""
-    member: str = "Bc"
-    gimbal_axis: tuple = (0.0, 0.0, 1.0)
-    spin_axis: tuple = (1.0, 0.0, 0.0)
-    gimbal_angle: float = 0.0
-    rate: float = 0.0
-    on: tuple = ()
-
-    def __post_init__(self):
-        from .thruster import Thruster
-
-        c = Collector()
-        number(c, "rotor_inertia", self.rotor_inertia, 0.0, unit_text=" kg m^2")
-        number(c, "speed", self.speed, unit_text=" rad/s")
-        number(c, "gimbal_angle", self.gimbal_angle, unit_text=" rad")
-        number(c, "rate", self.rate, unit_text=" rad/s")
-        ok = vec3(c, "gimbal_axis", self.gimbal_axis, nonzero=True) & vec3(c, "spin_axis", self.spin_axis,
-                                                                           nonzero=True)
-        if ok:
-            cos = float(unit(self.gimbal_axis) @ unit(self.spin_axis))
-            c.check(abs(cos) < 1e-9, "spin_axis", f"must be perpendicular to gimbal_axis (cosine {cos:.3g})")
-        c.check(self.member == "Bc", "member", f"a CMG sits on the central body 'Bc', got {self.member!r}")
-        c.check(isinstance(self.name, str), "name", f"must be a string, got {self.name!r}")
-        Thruster._check_schedule(self, c)          # the same interval rules as a thruster's
-        c.raise_if_any()
-        object.__setattr__(self, "on", tuple((float(a), float(b)) for a, b in self.on))
-
-    def problems_in(self, sc, c: Collector) -> None:
-        check_member(sc, c, self.member)
-
-    def requests(self, sc):
-        return [PointRequest("Bc", (0.0, 0.0, 0.0)), PointRequest("Bc", tuple(unit(self.gimbal_axis))),
-                PointRequest("Bc", tuple(unit(self.spin_axis)))]
-
-    def rate_at(self, t: float) -> float:
-        """The gimbal rate [rad/s] at t [s] (right-continuous)."""
-        if not self.on:
-            return float(self.rate)
-        return float(self.rate) if any(a <= t < b for a, b in self.on) else 0.0
-
-    def angle_at(self, t: float) -> float:
-        """delta(t) [rad]: delta0 plus the rate integrated over the intervals up to t."""
-        if not self.on:
-            return float(self.gimbal_angle + self.rate * t)
-        fired = sum(max(0.0, min(t, b) - a) for a, b in self.on if t > a)
-        return float(self.gimbal_angle + self.rate * fired)
-
-    def breaks(self) -> tuple:
-        return tuple(v for w in self.on for v in w)
 
 
 def schedule(spec: ControlMomentGyro, t: float) -> np.ndarray:

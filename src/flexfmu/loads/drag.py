@@ -23,15 +23,11 @@ TOML: ``[[environment]] kind = "drag"`` with the keys of :class:`Drag`; rho0 is 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
-from ..problems import Collector
-from ..orbit import R_EARTH
-from .envbase import (Accumulator, Context, Probes, Resolved, surface_facets, surface_requests, number,
-                      surface_problems, vec3)
+from ..config.environment import Drag  # noqa: F401  (its description, re-exported)
+from .envbase import Accumulator, Context, Probes, Resolved, surface_facets
 
 KIND = "drag"
 #: C parameter layout (c/loads/fl_drag.c): C_D, h0, H, R0
@@ -40,42 +36,6 @@ INPUTS = ("density",)
 INPUT_META = {"density": ("kg/m3", "atmosphere density rho0 at the reference altitude (exponential atmosphere, "
                                    "eq. D1)")}
 FMU_PARAMETERS = (("drag_coefficient", ("par", 0), "1", "drag coefficient C_D of the surface", "nonneg"),)
-
-
-@dataclass(frozen=True)
-class Drag:
-    """Drag on ``member``'s surface (``area``, ``normal``, ``facets``, ``position`` as for srp),
-    ``density`` rho0 [kg/m^3] at ``reference_altitude`` h0 [m], ``scale_height`` H [m],
-    ``drag_coefficient`` C_D, ``body_radius`` R0 [m].  ``name``: its inputs' prefix."""
-
-    member: str = ""
-    name: str = ""
-    area: Optional[float] = None
-    normal: tuple = (0.0, 0.0, 1.0)
-    position: tuple = (0.0, 0.0, 0.0)
-    facets: int = 8
-    density: float = 0.0
-    reference_altitude: float = 0.0
-    scale_height: float = 1.0
-    drag_coefficient: float = 2.2
-    body_radius: float = R_EARTH
-
-    def __post_init__(self):
-        c = Collector()
-        vec3(c, "normal", self.normal, nonzero=True)
-        number(c, "density", self.density, 0.0, unit_text=" kg/m^3")
-        number(c, "reference_altitude", self.reference_altitude, unit_text=" m")
-        number(c, "scale_height", self.scale_height, 0.0, strict=True, unit_text=" m")
-        number(c, "drag_coefficient", self.drag_coefficient, 0.0)
-        number(c, "body_radius", self.body_radius, 0.0, unit_text=" m")
-        c.check(isinstance(self.name, str), "name", f"must be a string, got {self.name!r}")
-        c.raise_if_any()
-
-    def problems_in(self, sc, c: Collector) -> None:
-        surface_problems(sc, c, self.member, self.area, self.facets, self.position)
-
-    def requests(self, sc):
-        return surface_requests(sc, self)
 
 
 def resolve(spec: Drag, model, probes: Probes, name: str) -> Resolved:

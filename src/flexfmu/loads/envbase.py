@@ -1,5 +1,6 @@
-"""What every environment and actuator load shares: facets, the evaluation context, the
-generalized-force assembly and the checks of a description.
+"""What every environment and actuator load shares: facets, the evaluation context and the
+generalized-force assembly (the checks of a description live with the descriptions in
+:mod:`flexfmu.config.environment` and are re-exported here).
 
 A load acts on the structure through
 
@@ -35,69 +36,14 @@ from typing import Optional
 
 import numpy as np
 
-from ..problems import Collector, ConfigError, Problem
 from ..dynamics.attitude import quat_to_dcm
+# the checks of a description live with the descriptions (config.environment); re-exported
+# here for the kinds' physics modules
+from ..config.environment import (PointRequest, check_member, finite, from_table, member_surface, number,  # noqa: F401
+                                  surface_problems, surface_requests, unit, vec3)
 
 #: stride of one facet in the packed doubles: rho0[3], normal[3], area, Phi[3 n]
 FACET_HEAD = 7
-
-
-def finite(v) -> bool:
-    return isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool) and math.isfinite(v)
-
-
-def vec3(c: Collector, key: str, v, nonzero: bool = False) -> bool:
-    """Check that v is 3 finite numbers (and not the zero vector with ``nonzero``)."""
-    ok = isinstance(v, (tuple, list, np.ndarray)) and len(v) == 3 and all(finite(a) for a in v)
-    if not c.check(ok, key, f"must be 3 finite numbers, got {v!r}"):
-        return False
-    if nonzero:
-        return c.check(any(float(a) != 0.0 for a in v), key, "must not be the zero vector")
-    return True
-
-
-def unit(v) -> np.ndarray:
-    v = np.asarray(v, float)
-    return v / np.linalg.norm(v)
-
-
-def number(c: Collector, key: str, v, low: Optional[float] = None, *, strict: bool = False,
-           high: Optional[float] = None, unit_text: str = "") -> bool:
-    """Check that v is a finite number (>= low, or > low with ``strict``; <= high)."""
-    if not c.check(finite(v), key, f"must be a finite number{unit_text}, got {v!r}"):
-        return False
-    if low is not None:
-        ok = v > low if strict else v >= low
-        if not c.check(ok, key, f"must be {'>' if strict else '>='} {low:g}{unit_text}, got {v!r}"):
-            return False
-    if high is not None:
-        return c.check(v <= high, key, f"must be <= {high:g}{unit_text}, got {v!r}")
-    return True
-
-
-def from_table(cls, d, where: str, rename: dict | None = None, extra: tuple = ("kind",)):
-    """An instance of the frozen dataclass ``cls`` from a TOML table ``d`` (keys as the fields,
-    ``rename`` maps TOML names to field names); ConfigError with every problem under ``where``
-    (unknown keys included, with the allowed ones)."""
-    import dataclasses
-
-    rename = rename or {}
-    fields = [f.name for f in dataclasses.fields(cls) if not f.name.startswith("_")]
-    inverse = {v: k for k, v in rename.items()}
-    allowed = sorted([inverse.get(f, f) for f in fields] + list(extra))
-    if not isinstance(d, dict):
-        raise ConfigError(Problem(where, f"must be a table, got {type(d).__name__}"))
-    unknown = [Problem(str(k), f"unknown key {k!r}; allowed keys: {', '.join(allowed)}") for k in d
-               if rename.get(k, k) not in fields]
-    kw = {rename.get(k, k): (tuple(tuple(x) if isinstance(x, list) else x for x in v) if isinstance(v, list) else v)
-          for k, v in d.items() if rename.get(k, k) in fields}
-    try:
-        obj = cls(**kw)
-    except ConfigError as e:
-        raise ConfigError(unknown + e.problems).located(where) from None
-    if unknown:
-        raise ConfigError(unknown).located(where)
-    return obj
 
 
 # --------------------------------------------------------------------------- facets
@@ -128,15 +74,6 @@ class Facets:
         out[:, 6] = self.area
         out[:, 7:] = self.Phi.reshape(N, 3 * n)
         return out.reshape(-1)
-
-
-@dataclass(frozen=True)
-class PointRequest:
-    """A point whose B position and shape a load needs: on ``member`` at ``position`` [m] in
-    that member's frame (resolved as a massless probe of the model)."""
-
-    member: str
-    position: tuple
 
 
 class Probes:
@@ -179,47 +116,6 @@ class Probes:
         return self.point(member, v)[0] - self.point(member, (0.0, 0.0, 0.0))[0]
 
 
-def check_member(sc, c: Collector, member: str, key: str = "member") -> None:
-    """Problems of a load's ``member``: it must exist and must not deploy."""
-    from ..config.model import CENTRAL
-
-    if not c.check(isinstance(member, str) and bool(member), key, f"must be a member name or 'Bc', got {member!r}"):
-        return
-    if member == CENTRAL:
-        return
-    names = [m.name for m in sc.members]
-    if not c.check(member in names, key, f"member {member!r} does not exist (members: {', '.join(names) or 'none'}, "
-                   f"or 'Bc')"):
-        return
-    if sc.member(member).deploy is not None:
-        c.add(key, f"{member!r} deploys: loads on a deploying member are not supported (their facets would "
-              "stay at the initial length)")
-
-
-def member_surface(sc, member: str, facets: int, area: Optional[float], normal, position) -> tuple:
-    """(point requests, areas, normal in the member frame) of a member's surface split into
-    ``facets`` equal lengths along its axis (facet centres on the centreline) or, on ``Bc``,
-    one facet at ``position``.  ``area`` [m^2] default: length x width of a plate."""
-    from ..config.model import CENTRAL
-
-    if member == CENTRAL:
-        return [PointRequest(member, tuple(position))], np.array([float(area)]), normal
-    m = sc.member(member)
-    L = m.length
-    A = float(area) if area is not None else L * m.width
-    xs = (np.arange(facets) + 0.5) / facets * L
-    reqs = [PointRequest(member, (float(x), 0.0, 0.0)) for x in xs]
-    return reqs, np.full(facets, A / facets), normal
-
-
-def surface_requests(sc, spec) -> list:
-    """The probe points a flat-surface load (srp, drag: ``member``, ``facets``, ``area``,
-    ``normal``, ``position``) needs: its facet centres, and the member's origin and the
-    tip of its unit normal (to turn the normal into the body frame)."""
-    reqs = member_surface(sc, spec.member, int(spec.facets), spec.area, spec.normal, spec.position)[0]
-    return reqs + [PointRequest(spec.member, (0.0, 0.0, 0.0)), PointRequest(spec.member, tuple(unit(spec.normal)))]
-
-
 def surface_facets(model, probes: "Probes", spec) -> "Facets":
     """The facets of a flat-surface load: points from the probes, equal areas, the normal
     in the body frame on every facet."""
@@ -228,26 +124,6 @@ def surface_facets(model, probes: "Probes", spec) -> "Facets":
     pts = [probes.point(r.member, r.position) for r in reqs]
     n_B = unit(probes.vector(spec.member, unit(normal)))
     return Facets(np.array([p[0] for p in pts]), np.array([p[1] for p in pts]), areas, np.tile(n_B, (len(pts), 1)))
-
-
-def surface_problems(sc, c: Collector, member: str, area, facets, position) -> None:
-    """Problems of the surface keys shared by srp and drag."""
-    from ..config.model import CENTRAL
-
-    check_member(sc, c, member)
-    if area is not None:
-        number(c, "area", area, 0.0, unit_text=" m^2")
-    number(c, "facets", facets, 1.0)
-    if finite(facets) and int(facets) != facets:
-        c.add("facets", f"must be an integer, got {facets!r}")
-    if member == CENTRAL:
-        c.check(area is not None, "area", "is required on 'Bc' (the central body has no plate to take it from)")
-        vec3(c, "position", position)
-    elif isinstance(member, str) and member in [m.name for m in sc.members] and area is None:
-        m = sc.member(member)
-        c.check(m.type == "plate" and m.width > 0, "area",
-                f"is required: {member!r} is a {m.type} without width (the default area is length x width "
-                "of a plate)")
 
 
 # --------------------------------------------------------------------------- context

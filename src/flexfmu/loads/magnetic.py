@@ -18,13 +18,10 @@ dipole is also the input ``<name>.dipole_x/y/z`` (a magnetorquer command).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from ..problems import Collector
-from ..orbit import R_EARTH
-from .envbase import Accumulator, Context, Resolved, number, unit, vec3
+from ..config.environment import EARTH_DIPOLE_FIELD, MagneticTorque  # noqa: F401  (its description, re-exported)
+from .envbase import Accumulator, Context, Resolved, unit
 
 KIND = "magnetic"
 #: C parameter layout (c/loads/fl_magnetic.c): B0, R0, axis[3]
@@ -33,35 +30,6 @@ INPUTS = ("dipole_x", "dipole_y", "dipole_z")
 INPUT_META = {f"dipole_{a}": ("A.m2", f"residual (or magnetorquer) dipole m, body {a}") for a in "xyz"}
 FMU_PARAMETERS = (("field", ("par", 0), "T", "equatorial surface strength B0 of the central body's dipole field",
                    "nonneg"),)
-EARTH_DIPOLE_FIELD = 3.12e-5        # T, equatorial surface strength of the Earth's dipole
-
-
-@dataclass(frozen=True)
-class MagneticTorque:
-    """``dipole`` [A m^2] in B (the residual dipole), ``field`` B0 [T] at ``radius`` R0 [m],
-    ``axis`` the dipole's unit axis in N.  ``name``: the prefix of its inputs (default
-    magnetic<i>)."""
-
-    dipole: tuple = (0.0, 0.0, 0.0)
-    name: str = ""
-    field: float = EARTH_DIPOLE_FIELD
-    radius: float = R_EARTH
-    axis: tuple = (0.0, 0.0, -1.0)
-
-    def __post_init__(self):
-        c = Collector()
-        vec3(c, "dipole", self.dipole)
-        vec3(c, "axis", self.axis, nonzero=True)
-        number(c, "field", self.field, 0.0, unit_text=" T")
-        number(c, "radius", self.radius, 0.0, strict=True, unit_text=" m")
-        c.check(isinstance(self.name, str), "name", f"must be a string, got {self.name!r}")
-        c.raise_if_any()
-
-    def problems_in(self, sc, c: Collector) -> None:
-        return None
-
-    def requests(self, sc):
-        return []
 
 
 def resolve(spec: MagneticTorque, model, probes, name: str) -> Resolved:

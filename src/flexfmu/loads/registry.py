@@ -1,9 +1,10 @@
 """The registry of environment and actuator loads, and a spacecraft's loads bound to its model.
 
-Each kind is one module of this package (the readable reference: its description, eqs. and
-``apply``) and one C file of ``native/c/loads/`` (its compiled twin, listed in the C registry
-``FL_KINDS`` of ``fl_loads.c``).  Adding a kind touches only its two files and the two
-registries (:data:`ENVIRONMENT` / :data:`ACTUATORS` here, ``FL_KINDS`` there).
+Each kind is a description (a frozen dataclass of :mod:`flexfmu.config.environment`, listed in
+its ``DESCRIPTIONS``: what the spacecraft loader reads, below the dynamics), one module of this
+package (the readable reference: eqs., ``resolve`` and ``apply``) and one C file of
+``native/c/loads/`` (its compiled twin, listed in the C registry ``FL_KINDS`` of ``fl_loads.c``).
+:data:`ENVIRONMENT` / :data:`ACTUATORS` here pair each description with its module.
 
 - :func:`from_mapping`: a ``[[environment]]`` / ``[[actuators]]`` TOML table -> a description.
 - :class:`Environment`: the descriptions of a spacecraft resolved on its model (facets,
@@ -12,9 +13,10 @@ registries (:data:`ENVIRONMENT` / :data:`ACTUATORS` here, ``FL_KINDS`` there).
   data of the compiled twin.
 
 Auxiliary states: a kind whose loads carry states of their own (a thermal lag's curvature, a
-thruster's delta-v) defines in its module ``aux_states(spec, name)`` (their
-:class:`~flexfmu.dynamics.layout.AuxState` declarations: names, units, sizes; empty for a load
-without), ``aux_initial(res, ctx, u)`` and ``aux_derivative(res, ctx, u)``.  :func:`aux_states`
+thruster's delta-v) declares them in its description's ``aux_rows(name)`` (the fields of
+:class:`~flexfmu.dynamics.layout.AuxState`: names, units, sizes; empty for a load without, so the
+dynamics read them from config without the load physics) and defines in its module
+``aux_initial(res, ctx, u)`` and ``aux_derivative(res, ctx, u)``.  :func:`aux_states`
 puts them at the end of the model's state (``StateLayout.aux``), :meth:`Environment.aux_derivative`
 is their reference derivative, the C twin writes them in its apply function (``fl_ctx.aux_dot``).
 """
@@ -25,22 +27,19 @@ from typing import Optional
 
 import numpy as np
 
+from ..config.environment import (DESCRIPTIONS, aux_rows, check_in, default_name, describe_loads,  # noqa: F401
+                                  from_mapping, kind_of as _kind_of)
+from ..dynamics.layout import AuxState
 from ..problems import Collector, ConfigError, Problem
 from . import cmg, drag, magnetic, srp, thermal, thruster
-from .envbase import Accumulator, Probes, context, from_table
+from .envbase import Accumulator, Probes, context
 
+_PHYSICS = {m.KIND: m for m in (srp, drag, magnetic, thermal, thruster, cmg)}
 #: [[environment]] kinds: module (KIND, PAR, INPUTS, resolve, apply) and its description class
-ENVIRONMENT = {
-    srp.KIND: (srp, srp.SolarPressure),
-    drag.KIND: (drag, drag.Drag),
-    magnetic.KIND: (magnetic, magnetic.MagneticTorque),
-    thermal.KIND: (thermal, thermal.ThermalBending),
-}
+#: (config.environment.DESCRIPTIONS: the descriptions live in config, below the dynamics)
+ENVIRONMENT = {kind: (_PHYSICS[kind], cls) for kind, cls in DESCRIPTIONS["environment"].items()}
 #: [[actuators]] kinds
-ACTUATORS = {
-    thruster.KIND: (thruster, thruster.Thruster),
-    cmg.KIND: (cmg, cmg.ControlMomentGyro),
-}
+ACTUATORS = {kind: (_PHYSICS[kind], cls) for kind, cls in DESCRIPTIONS["actuators"].items()}
 TABLES = {"environment": ENVIRONMENT, "actuators": ACTUATORS}
 FL_MAGIC = 0x4C464C46          # "FLFL" as a little-endian int32 (c/loads/fl_loads.h)
 FL_VERSION = 2
@@ -53,91 +52,16 @@ def kinds() -> dict:
     return {**ENVIRONMENT, **ACTUATORS}
 
 
-def from_mapping(d, where: str, table: str = "environment"):
-    """The description of one ``[[environment]]`` / ``[[actuators]]`` table (``kind`` picks the
-    class); ConfigError with every problem under ``where`` (e.g. 'environment[0]')."""
-    reg = TABLES[table]
-    if not isinstance(d, dict):
-        raise ConfigError(Problem(where, f"must be a table, got {type(d).__name__}"))
-    kind = d.get("kind")
-    if "kind" not in d:
-        raise ConfigError(Problem("kind", f"missing: every [[{table}]] table needs a kind, one of "
-                                  f"{', '.join(map(repr, reg))}")).located(where)
-    if kind not in reg:
-        other = [t for t, r in TABLES.items() if kind in r and t != table]
-        hint = f" ({kind!r} belongs in [[{other[0]}]])" if other else ""
-        raise ConfigError(Problem("kind", f"must be one of {', '.join(map(repr, reg))}, got {kind!r}{hint}")
-                          ).located(where)
-    _, cls = reg[kind]
-    return from_table(cls, {k: v for k, v in d.items() if k != "kind"}, where)
-
-
-def check_in(sc, c: Collector) -> None:
-    """Problems of the spacecraft's environment and actuator descriptions that need the rest of
-    it (members, default areas), keys under environment[i] / actuators[i]; duplicate names."""
-    names: dict = {}
-    for table in TABLES:
-        for i, spec in enumerate(getattr(sc, table, ())):
-            where = f"{table}[{i}]"
-            if not isinstance(spec, tuple(cls for _, cls in TABLES[table].values())):
-                c.add(where, f"must be one of the {table} descriptions ({', '.join(TABLES[table])}), got "
-                      f"{type(spec).__name__}")
-                continue
-            sub = Collector()
-            if getattr(sc, "system_modes", None) is not None and spec.requests(sc):
-                sub.add("", "loads on member surfaces and points need the component-mode description (members), "
-                        "not [system_modes]")
-                c.problems.extend(p.located(where) for p in sub.problems)
-                continue
-            spec.problems_in(sc, sub)
-            c.problems.extend(p.located(where) for p in sub.problems)
-            nm = default_name(sc, table, i)
-            if nm in names:
-                c.add(f"{where}.name", f"duplicate load name {nm!r} (also {names[nm]}): their inputs would collide")
-            names[nm] = where
-
-
-def default_name(sc, table: str, i: int) -> str:
-    """The load's ``name``, or <kind><k> (k counting the loads of that kind, from 1)."""
-    specs = getattr(sc, table)
-    spec = specs[i]
-    if spec.name:
-        return spec.name
-    kind = _kind_of(spec)
-    k = sum(1 for s in specs[:i + 1] if _kind_of(s) == kind)
-    return f"{kind}{k}"
-
-
 def _aux_of(spec, name: str) -> tuple:
-    """The auxiliary states the load ``spec`` named ``name`` declares (its module's aux_states)."""
-    fn = getattr(kinds()[_kind_of(spec)][0], "aux_states", None)
-    return tuple(fn(spec, name)) if fn is not None else ()
+    """The auxiliary states the load ``spec`` named ``name`` declares (its description's ``aux_rows``),
+    as AuxState declarations."""
+    return tuple(AuxState(*row) for row in getattr(spec, "aux_rows", lambda _: ())(name))
 
 
 def aux_states(sc) -> tuple:
-    """Every auxiliary state of ``sc``'s loads, in load order ([[environment]] then [[actuators]]):
-    the ``aux`` block of its state layout (empty without such loads)."""
-    out = []
-    descs = tuple(cls for _, cls in kinds().values())
-    for table in TABLES:
-        for i, spec in enumerate(getattr(sc, table, ())):
-            if isinstance(spec, descs):       # anything else is reported by check_in
-                out += _aux_of(spec, default_name(sc, table, i))
-    return tuple(out)
-
-
-def describe_loads(sc) -> str:
-    """'environment[0] srp 'solar', actuators[0] thruster 'thruster1'': every load of ``sc`` by table
-    key, kind and name (for messages that refuse them)."""
-    return ", ".join(f"{table}[{i}] {_kind_of(s)} {default_name(sc, table, i)!r}"
-                     for table in TABLES for i, s in enumerate(getattr(sc, table, ())))
-
-
-def _kind_of(spec) -> str:
-    for kind, (_, cls) in kinds().items():
-        if isinstance(spec, cls):
-            return kind
-    raise TypeError(f"not a load description: {type(spec).__name__}")
+    """Every auxiliary state of ``sc``'s loads (config.environment.aux_rows) as AuxState declarations,
+    in load order: the ``aux`` block of its state layout (empty without such loads)."""
+    return tuple(AuxState(*row) for row in aux_rows(sc))
 
 
 @dataclass(frozen=True)

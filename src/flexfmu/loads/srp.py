@@ -17,15 +17,10 @@ TOML: ``[[environment]] kind = "srp"`` with the keys of :class:`SolarPressure`.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Optional
-
 import numpy as np
 
-from ..problems import Collector
-from ..orbit import R_EARTH
-from .envbase import (Accumulator, Context, Probes, Resolved, eclipsed, finite,
-                      surface_facets, surface_requests, number, surface_problems, unit, vec3)
+from ..config.environment import SOLAR_PRESSURE_1AU, SolarPressure  # noqa: F401  (its description, re-exported)
+from .envbase import Accumulator, Context, Probes, Resolved, eclipsed, finite, surface_facets, unit
 
 KIND = "srp"
 #: C parameter layout (c/loads/fl_srp.c): pressure, rho_s, rho_d, eclipse flag, shadow radius
@@ -40,51 +35,6 @@ FMU_PARAMETERS = (
     ("diffuse", ("par", 2), "1", "diffuse reflectivity rho_d (specular + diffuse <= 1)", "unit"),
     ("pressure", ("par", 0), "N/m2", "solar radiation pressure P at the spacecraft (4.56e-6 at 1 AU)", "nonneg"),
 )
-SOLAR_PRESSURE_1AU = 4.56e-6        # N/m^2 (solar flux 1367 W/m^2 / c)
-
-
-@dataclass(frozen=True)
-class SolarPressure:
-    """SRP on ``member`` (a plate's length x width by default, or ``area`` [m^2]), split into
-    ``facets`` along its axis, normal ``normal`` in the member frame (default its z, a plate's
-    normal); on ``Bc`` one facet at ``position`` [m] (area required).  ``specular``,
-    ``diffuse`` reflectivities (sum <= 1), ``pressure`` [N/m^2], ``sun`` the direction to the
-    Sun in N, ``eclipse`` whether the cylindrical shadow of radius ``shadow_radius`` [m] applies.
-    ``name``: the prefix of its FMU inputs (default srp<i>)."""
-
-    member: str = ""
-    name: str = ""
-    area: Optional[float] = None
-    normal: tuple = (0.0, 0.0, 1.0)
-    position: tuple = (0.0, 0.0, 0.0)
-    facets: int = 8
-    specular: float = 0.0
-    diffuse: float = 0.0
-    pressure: float = SOLAR_PRESSURE_1AU
-    sun: tuple = (1.0, 0.0, 0.0)
-    eclipse: bool = True
-    shadow_radius: float = R_EARTH
-
-    def __post_init__(self):
-        c = Collector()
-        vec3(c, "normal", self.normal, nonzero=True)
-        vec3(c, "sun", self.sun, nonzero=True)
-        number(c, "pressure", self.pressure, 0.0, unit_text=" N/m^2")
-        ok = number(c, "specular", self.specular, 0.0, high=1.0) & number(c, "diffuse", self.diffuse, 0.0, high=1.0)
-        if ok:
-            c.check(self.specular + self.diffuse <= 1.0, "diffuse",
-                    f"specular + diffuse = {self.specular + self.diffuse:g} must be <= 1 (the rest is absorbed)")
-        c.check(isinstance(self.eclipse, bool), "eclipse", f"must be true or false, got {self.eclipse!r}")
-        number(c, "shadow_radius", self.shadow_radius, 0.0, unit_text=" m")
-        c.check(isinstance(self.name, str), "name", f"must be a string, got {self.name!r}")
-        c.raise_if_any()
-
-    def problems_in(self, sc, c: Collector) -> None:
-        """Problems that need the spacecraft (the member, the default area)."""
-        surface_problems(sc, c, self.member, self.area, self.facets, self.position)
-
-    def requests(self, sc):
-        return surface_requests(sc, self)
 
 
 def resolve(spec: SolarPressure, model, probes: Probes, name: str) -> Resolved:

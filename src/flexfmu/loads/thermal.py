@@ -47,15 +47,12 @@ direction is the input ``<name>.sun_x/y/z``.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Optional
-
 import numpy as np
 
-from ..problems import Collector
-from ..orbit import R_EARTH
-from .envbase import Accumulator, Context, PointRequest, Probes, Resolved, check_member, eclipsed, finite, number, \
-    unit, vec3
+# the description and its constants, re-exported
+from ..config.environment import SOLAR_FLUX_1AU, STEFAN_BOLTZMANN, ThermalBending  # noqa: F401
+from ..dynamics.layout import AuxState
+from .envbase import Accumulator, Context, Probes, Resolved, eclipsed, finite, unit
 
 KIND = "thermal"
 #: C parameter layout (c/loads/fl_thermal.c): kappa0, eclipse, shadow radius, e1[3], count,
@@ -65,106 +62,6 @@ INPUTS = ("sun_x", "sun_y", "sun_z")
 INPUT_META = {f"sun_{a}": ("1", f"direction to the Sun in the inertial frame N, {a} (any length; the zero vector: "
                                "no heating)") for a in "xyz"}
 FMU_PARAMETERS = (("curvature", ("par", 0), "1/m", "thermal curvature kappa0 at normal incidence (eq. H2)", ""),)
-STEFAN_BOLTZMANN = 5.670374419e-8       # W m^-2 K^-4
-SOLAR_FLUX_1AU = 1361.0                 # W/m^2
-_PHYSICAL = ("absorptivity", "radius", "thickness", "conductivity", "emissivity", "temperature", "expansion")
-
-
-@dataclass(frozen=True)
-class ThermalBending:
-    """Quasi-static thermal bending of ``member`` (a beam or plate with bending modes): either
-    ``curvature`` kappa0 [1/m] at normal incidence, or the tube's ``absorptivity`` alpha_s,
-    ``radius`` r [m], ``thickness`` h [m], ``conductivity`` k [W/(m K)], ``emissivity`` eps,
-    mean ``temperature`` T [K], ``expansion`` alpha_T [1/K] and ``solar_flux`` S [W/m^2]
-    (eq. H1-H2).  ``sun`` the direction to the Sun in N, ``eclipse``/``shadow_radius`` as srp.
-    ``lag`` tau [s] > 0: the curvature lags (eq. H4) from ``initial_curvature`` [1/m] (B, default
-    the quasi-static value at the start)."""
-
-    member: str = ""
-    name: str = ""
-    curvature: Optional[float] = None
-    absorptivity: Optional[float] = None
-    radius: Optional[float] = None
-    thickness: Optional[float] = None
-    conductivity: Optional[float] = None
-    emissivity: Optional[float] = None
-    temperature: Optional[float] = None
-    expansion: Optional[float] = None
-    solar_flux: float = SOLAR_FLUX_1AU
-    sun: tuple = (1.0, 0.0, 0.0)
-    eclipse: bool = True
-    shadow_radius: float = R_EARTH
-    lag: Optional[float] = None
-    initial_curvature: Optional[tuple] = None
-
-    def __post_init__(self):
-        c = Collector()
-        given = [k for k in _PHYSICAL if getattr(self, k) is not None]
-        if self.lag is not None and number(c, "lag", self.lag, 0.0, strict=True, unit_text=" s"):
-            object.__setattr__(self, "lag", float(self.lag))
-        if self.initial_curvature is not None:
-            if self.lag is None:
-                c.add("initial_curvature", "needs 'lag': the quasi-static curvature has no state to start from")
-            else:
-                vec3(c, "initial_curvature", self.initial_curvature)
-        if self.curvature is not None:
-            number(c, "curvature", self.curvature, unit_text=" 1/m")
-            for k in given:
-                c.add(k, "not used with 'curvature' (give either curvature or the tube's physical properties)")
-        else:
-            missing = [k for k in _PHYSICAL if k not in given]
-            c.check(not missing, "curvature", f"give 'curvature' [1/m] or all of {', '.join(_PHYSICAL)} "
-                    f"(missing: {', '.join(missing)})")
-            for k in given:
-                number(c, k, getattr(self, k), 0.0, strict=k in ("radius", "thickness", "temperature"))
-            for k in ("absorptivity", "emissivity"):
-                if k in given and finite(getattr(self, k)):
-                    c.check(getattr(self, k) <= 1.0, k, f"must be <= 1, got {getattr(self, k)!r}")
-        number(c, "solar_flux", self.solar_flux, 0.0, unit_text=" W/m^2")
-        vec3(c, "sun", self.sun, nonzero=True)
-        c.check(isinstance(self.eclipse, bool), "eclipse", f"must be true or false, got {self.eclipse!r}")
-        number(c, "shadow_radius", self.shadow_radius, 0.0, unit_text=" m")
-        c.check(isinstance(self.name, str), "name", f"must be a string, got {self.name!r}")
-        c.raise_if_any()
-
-    @property
-    def kappa0(self) -> float:
-        """kappa0 [1/m] (eq. H2)."""
-        if self.curvature is not None:
-            return float(self.curvature)
-        return self.expansion * self.amplitude / self.radius
-
-    @property
-    def _loss(self) -> float:
-        return self.conductivity * self.thickness / self.radius ** 2 + \
-            4.0 * self.emissivity * STEFAN_BOLTZMANN * self.temperature ** 3
-
-    @property
-    def amplitude(self) -> float:
-        """T_m* [K] at normal incidence (eq. H1, steady)."""
-        return self.absorptivity * self.solar_flux / (2.0 * self._loss)
-
-    @property
-    def lagged(self) -> bool:
-        """True when the curvature lags the Sun (``lag`` given: eq. H4, three states)."""
-        return self.lag is not None
-
-    def problems_in(self, sc, c: Collector) -> None:
-        check_member(sc, c, self.member)
-        if self.member == "Bc" or self.member not in [m.name for m in sc.members]:
-            if self.member == "Bc":
-                c.add("member", "thermal bending acts on a member's bending coordinates, not on 'Bc'")
-            return
-        m = sc.member(self.member)
-        if not (m.modes.y or m.modes.z) or m.type == "rigid":
-            c.add("member", f"{self.member!r} has no bending modes (thermal bending needs modes.y or modes.z)")
-        elif m.shape_functions != "analytic":
-            c.add("member", f"{self.member!r} uses shape_functions = {m.shape_functions!r}: thermal bending "
-                  "needs the analytic shapes")
-
-    def requests(self, sc):
-        L = sc.member(self.member).length
-        return [PointRequest(self.member, (0.0, 0.0, 0.0)), PointRequest(self.member, (L, 0.0, 0.0))]
 
 
 def _coordinates(model, spec: ThermalBending, probes: Probes):
@@ -198,16 +95,9 @@ def resolve(spec: ThermalBending, model, probes: Probes, name: str) -> Resolved:
 
 
 def aux_states(spec: ThermalBending, name: str) -> tuple:
-    """The lagged curvature kappa_vec in B (eq. H4): three states '<name>.kappa_x/y/z' [1/m], none
-    when quasi-static.  Their size (tolerance scale) is kappa0."""
-    from ..dynamics.layout import AuxState
-
-    if not spec.lagged:
-        return ()
-    k0 = abs(spec.kappa0)
-    scale = k0 if 0.0 < k0 < float("inf") else 1.0
-    return tuple(AuxState(f"{name}.kappa_{a}", "1/m", f"thermal load {name}: lagged thermal curvature of "
-                          f"{spec.member}, body {a} (eq. H4, lag {spec.lag:g} s)", float(scale), name) for a in "xyz")
+    """The load's auxiliary states as AuxState declarations: the lagged curvature '<name>.kappa_x/y/z' [1/m] (eq. H4), from
+    the description's ``aux_rows`` (flexfmu.config.environment); none without them."""
+    return tuple(AuxState(*row) for row in spec.aux_rows(name))
 
 
 def aux_initial(res: Resolved, ctx: Context, u: np.ndarray) -> np.ndarray:

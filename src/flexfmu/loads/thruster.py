@@ -23,12 +23,11 @@ TOML: ``[[actuators]] kind = "thruster"`` with the keys of :class:`Thruster`.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from ..problems import Collector
-from .envbase import Accumulator, Context, Facets, PointRequest, Probes, Resolved, check_member, number, unit, vec3
+from ..config.environment import DV_SCALE, Thruster  # noqa: F401  (its description, re-exported)
+from ..dynamics.layout import AuxState
+from .envbase import Accumulator, Context, Facets, Probes, Resolved, unit
 
 KIND = "thruster"
 PAR = ()
@@ -36,73 +35,6 @@ INPUTS = ("throttle",)
 INPUT_META = {"throttle": ("1", "throttle u: the force is thrust x u along the thruster's direction (eq. T1)")}
 # the thrust rides in the area slot of the thruster's one facet (see resolve)
 FMU_PARAMETERS = (("thrust", ("facet", 6), "N", "thrust T at full throttle", "nonneg"),)
-
-
-@dataclass(frozen=True)
-class Thruster:
-    """``thrust`` [N] at ``position`` [m] of ``member`` (its frame; default ``Bc``) along
-    ``direction`` (member frame), ``throttle`` in [0, 1] while on, schedule ``on`` (pairs
-    [t0, t1] [s], increasing, not overlapping; empty: always on).  ``name``: its input's
-    prefix (default thruster<i>).  ``delta_v``: keep the accumulated velocity change (eq. T2)."""
-
-    thrust: float = 0.0
-    name: str = ""
-    member: str = "Bc"
-    position: tuple = (0.0, 0.0, 0.0)
-    direction: tuple = (1.0, 0.0, 0.0)
-    throttle: float = 1.0
-    on: tuple = ()
-    delta_v: bool = False
-
-    def __post_init__(self):
-        c = Collector()
-        number(c, "thrust", self.thrust, 0.0, unit_text=" N")
-        vec3(c, "position", self.position)
-        vec3(c, "direction", self.direction, nonzero=True)
-        number(c, "throttle", self.throttle, 0.0, high=1.0)
-        c.check(isinstance(self.name, str), "name", f"must be a string, got {self.name!r}")
-        c.check(isinstance(self.delta_v, bool), "delta_v", f"must be true or false, got {self.delta_v!r}")
-        self._check_schedule(c)
-        c.raise_if_any()
-        object.__setattr__(self, "on", tuple((float(a), float(b)) for a, b in self.on))
-
-    def _check_schedule(self, c: Collector) -> None:
-        from .envbase import finite
-
-        if not isinstance(self.on, (tuple, list)):
-            c.add("on", f"must be a list of [start, end] pairs [s], got {self.on!r}")
-            return
-        last = -np.inf
-        for i, w in enumerate(self.on):
-            if not (isinstance(w, (tuple, list)) and len(w) == 2 and all(finite(v) for v in w)):
-                c.add(f"on[{i}]", f"must be a pair [start, end] of finite times [s], got {w!r}")
-                return
-            a, b = float(w[0]), float(w[1])
-            if not (0.0 <= a < b):
-                c.add(f"on[{i}]", f"needs 0 <= start < end, got [{a:g}, {b:g}]")
-                return
-            if a < last:
-                c.add(f"on[{i}]", f"starts at {a:g} s, before the previous interval ends ({last:g} s): the "
-                      "intervals must be increasing and not overlap")
-                return
-            last = b
-
-    def problems_in(self, sc, c: Collector) -> None:
-        check_member(sc, c, self.member)
-
-    def requests(self, sc):
-        return [PointRequest(self.member, tuple(self.position)), PointRequest(self.member, (0.0, 0.0, 0.0)),
-                PointRequest(self.member, tuple(unit(self.direction)))]
-
-    def throttle_at(self, t: float) -> float:
-        """The scheduled throttle at t [s] (right-continuous at the schedule's times)."""
-        if not self.on:
-            return float(self.throttle)
-        return float(self.throttle) if any(a <= t < b for a, b in self.on) else 0.0
-
-    def breaks(self) -> tuple:
-        """The schedule's switching times [s]."""
-        return tuple(v for w in self.on for v in w)
 
 
 def schedule(spec: Thruster, t: float) -> np.ndarray:
@@ -118,19 +50,12 @@ def resolve(spec: Thruster, model, probes: Probes, name: str) -> Resolved:
     return Resolved(KIND, name, facets, np.zeros(0), INPUTS, np.array([spec.throttle_at(0.0)]), spec)
 
 
-#: the size of a delta-v state (its absolute tolerance is atol x this) [m/s]
-DV_SCALE = 1e-3
 
 
 def aux_states(spec: Thruster, name: str) -> tuple:
-    """The accumulated delta-v in N (eq. T2): '<name>.dv_x/y/z' [m/s] with ``delta_v``, else none."""
-    from ..dynamics.layout import AuxState
-
-    if not spec.delta_v:
-        return ()
-    return tuple(AuxState(f"{name}.dv_{a}", "m/s", f"thruster {name}: accumulated velocity change of the centre of "
-                          f"mass, inertial {a} (eq. T2; not fed back into the Keplerian orbit)", DV_SCALE, name)
-                 for a in "xyz")
+    """The load's auxiliary states as AuxState declarations: the accumulated delta-v '<name>.dv_x/y/z' [m/s] (eq. T2), from
+    the description's ``aux_rows`` (flexfmu.config.environment); none without them."""
+    return tuple(AuxState(*row) for row in spec.aux_rows(name))
 
 
 def aux_initial(res: Resolved, ctx: Context, u: np.ndarray) -> np.ndarray:

@@ -393,3 +393,10 @@ class Core:
         t0 = time.perf_counter()
         self._lib.fc_rhs_repeat(self._call_addr, int(count))
         return (time.perf_counter() - t0) / max(1, int(count))
+
+
+# the dynamics run on this core without importing it (flexfmu.dynamics.compiled: the kernel
+# imports the dynamics, not the reverse)
+from ..dynamics import compiled as _compiled  # noqa: E402
+
+_compiled.register(available, Core, unavailable_reason)
