@@ -448,6 +448,9 @@ def _out_array(name: str, a: Optional[np.ndarray], shape: tuple) -> np.ndarray:
 def _environment(prop: Propagator, orbit: KeplerOrbit):
     """The spacecraft's environment and actuator loads (flexfmu.loads.registry), compiled and set on
     ``prop``; None without any."""
+    sc = prop.model.spacecraft
+    if not (getattr(sc, "environment", ()) or getattr(sc, "actuators", ())):
+        return None                      # as registry.resolve, without importing the loads' physics
     from .loads import registry
 
     env = registry.resolve(prop.model)

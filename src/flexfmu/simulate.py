@@ -469,10 +469,7 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
         return simulate_native(model, orbit, stop_time, output_interval=output_interval, rtol=rtol, atol=atol,
                                inputs=inputs, x0=x0, progress=progress, sink=sink, should_stop=should_stop,
                                warn=warn, loads=sched.loads if sched is not None else ())
-    sc = model.spacecraft
-    if getattr(sc, "environment", ()) or getattr(sc, "actuators", ()):     # flexfmu.loads.registry
-        raise ValueError(f"{sc.name}: [[environment]] / [[actuators]] loads are evaluated in the compiled core only "
-                         f"(engine 'c', method DOP853); got engine {engine!r}, method {method!r}")
+    env = _reference_loads(model)       # [[environment]] / [[actuators]]: their Python reference
     stop_time, dt = check_times(stop_time, output_interval)
     solver_cls, rtol, notes = check_solver(method, rtol, atol)
     u = inputs if inputs is not None else Inputs.zero(model)
@@ -495,6 +492,18 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
             return u
         return sched.inputs_at(t, left=t > 0.5 * (seg[0] + seg[1]))
 
+    env_u = [None]                       # the loads' inputs held on the segment (schedules switch at its ends)
+
+    def loaded(t, y, base: Inputs, u_env=None) -> Inputs:
+        """``base`` plus the environment and actuator loads' torque and generalized forces at (t, y),
+        with the loads' inputs ``u_env`` (default: their schedules at t)."""
+        if env is None:
+            return base
+        tau, Q = env.generalized_force(t, y, orbit, u_env)
+        return Inputs(np.asarray(base.torque, float) + tau, np.asarray(base.Q, float) + Q, base.wheel)
+
+    aux = model.layout.aux
+
     def rhs(t, y):
         counter[0] += 1
         # a trial stage of an oversized step can overflow: NaN makes the solver reject the step and
@@ -503,13 +512,20 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
             return nan
         _, thd, _, _, n2 = orbit_at(t)
         try:
-            return derivative(model, t, y, inputs_at(t), thd, n2)[0]
+            xd = derivative(model, t, y, loaded(t, y, inputs_at(t), env_u[0]), thd, n2)[0]
+            if env is not None and aux.stop > aux.start:
+                xd[aux] = env.aux_derivative(t, y, orbit, env_u[0])
+            return xd
         except (np.linalg.LinAlgError, ZeroDivisionError, FloatingPointError) as e:
             rhs_failures.append(f"{type(e).__name__} at t = {t:.6g} s: {e}")
             return nan
 
-    sampler = _Sampler(t_out, model, orbit, u if sched is None else sched.inputs_at, sink, flush_every)
-    fine, jumps = _segments(model, stop_time, sched.breaks(stop_time) if sched is not None else ())
+    base_at = (lambda t: u) if sched is None else sched.inputs_at
+    sampler = _Sampler(t_out, model, orbit, lambda t, y: loaded(t, y, base_at(t)), sink, flush_every)
+    breaks = list(sched.breaks(stop_time)) if sched is not None else []
+    if env is not None:
+        breaks += list(env.breaks(stop_time))
+    fine, jumps = _segments(model, stop_time, breaks)
     status, message = 0, "completed"
     t_reached = 0.0
     wall0 = _time.perf_counter()
@@ -522,6 +538,8 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
                     x = velocity_jump(model, a, x, lengths_at(model, a - eps), lengths_at(model, a + eps))
                 sampler.at_start(a, x)
                 seg[:] = a, b
+                if env is not None:
+                    env_u[0] = env.inputs_at(a)
                 solver = solver_cls(rhs, a, x, b, rtol=rtol, atol=atol_v)
                 while solver.status == "running":
                     if should_stop is not None and should_stop():
@@ -762,6 +780,17 @@ def _segments(model: SystemModel, stop_time: float, extra=()) -> tuple[list, set
     return fine, {b for b, j in bps if j}
 
 
+def _reference_loads(model: SystemModel):
+    """The spacecraft's environment and actuator loads for the Python engine (their reference
+    modules, flexfmu.loads.registry.Environment), None without any."""
+    sc = model.spacecraft
+    if not (getattr(sc, "environment", ()) or getattr(sc, "actuators", ())):
+        return None
+    from .loads import registry            # here: the loads' physics only when a spacecraft has loads
+
+    return registry.resolve(model)
+
+
 class _Sampler:
     """The sample grid ``t_out`` [s] walked by the solver's steps: the states at the
     sample times (the step's dense output inside a step, its end state at its end),
@@ -769,10 +798,10 @@ class _Sampler:
     ``flush_every`` s of wall time."""
 
     def __init__(self, t_out, model, orbit, u, sink, flush_every):
-        # u: the inputs, or a callable inputs(t) (time-varying loads; right-continuous, as the
-        # sample at a break time is the state after it)
+        # u: inputs(t, x) at a sample (time-varying loads, right-continuous: the sample at a
+        # break time is the state after it; environment loads depend on the state)
         self.t_out, self.model, self.orbit_at = t_out, model, orbit.state_scalar
-        self.u = u if callable(u) else (lambda t, _u=u: _u)
+        self.u = u
         self.sink, self.flush_every = sink, flush_every
         specs = output_specs(model)
         self.names, self.units = [s.name for s in specs], [s.unit for s in specs]
@@ -818,7 +847,7 @@ class _Sampler:
         Y = np.empty((ts.size, len(self.names)))
         for i, (ti, xi) in enumerate(zip(ts, xs)):
             _, thd, _, _, n2 = self.orbit_at(ti)
-            Y[i] = evaluate_outputs(self.model, ti, xi, self.u(ti), thd, n2)
+            Y[i] = evaluate_outputs(self.model, ti, xi, self.u(ti, xi), thd, n2)
         self.out_t.append(ts); self.out_y.append(Y); self.out_x.append(xs)
         if self.sink is not None:
             self.sink(ts, Y)

@@ -44,12 +44,18 @@ def test_simulate_cli_applies_the_thruster(tmp_path, capsys):
     np.testing.assert_allclose(H_x - H_x[0], 0.5 * np.clip(t - 1.0, 0.0, 2.0), rtol=0, atol=1e-10)
 
 
-def test_simulate_cli_refuses_the_python_engine(tmp_path, capsys):
+@pytest.mark.parametrize("opts", [["--method", "Radau"], ["--engine", "python"]], ids=["radau", "python-dop853"])
+def test_simulate_cli_applies_the_thruster_on_the_python_engine(tmp_path, capsys, opts):
+    """The Python engine evaluates the loads' reference modules: the same angular impulse."""
     f = tmp_path / "thrust.toml"
     f.write_text(TOML)
-    rc = main(["simulate", str(f), "--stop-time", "4", "--method", "Radau", "--out", str(tmp_path / "out")])
-    assert rc != 0
-    assert "[[environment]] / [[actuators]] loads are evaluated in the compiled core only" in capsys.readouterr().err
+    out = tmp_path / "out"
+    assert main(["simulate", str(f), "--stop-time", "4", "--interval", "0.5", "--out", str(out), *opts]) == 0
+    with open(out / "results.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    t = np.array([float(r["time"]) for r in rows])
+    H_x = np.array([float(r["H_x"]) for r in rows])
+    np.testing.assert_allclose(H_x - H_x[0], 0.5 * np.clip(t - 1.0, 0.0, 2.0), rtol=0, atol=1e-8)
 
 
 def test_linearize_refuses_environment_loads(tmp_path, capsys):

@@ -131,3 +131,35 @@ def test_simulate_samples_equal_the_reference_at_their_states(tree):
         xd = _reference(model, orbit, env, float(t), r.states[i])
         got = np.array([r.column(f"alpha_{a}")[i] for a in "xyz"])
         np.testing.assert_allclose(got, xd[4:7], rtol=0, atol=1e-12 * max(np.abs(xd[4:7]).max(), 1e-12))
+
+
+def test_the_python_engine_runs_the_reference_loads_as_the_core_does(tree):
+    """Cross-engine: simulate's Python engine (scipy DOP853 on eom with the loads' reference
+    modules) and its C engine agree over 20 s on the tree with every kind, the CMG's gimbal
+    rate and a throttled thruster included, to what two DOP853 runs at rtol 1e-10 allow."""
+    model, orbit, _ = tree
+    runs = {e: simulate(model, orbit, 20.0, output_interval=1.0, rtol=1e-10, atol=1e-13, engine=e)
+            for e in ("c", "python")}
+    assert all(r.success for r in runs.values()), {e: r.message for e, r in runs.items()}
+    for name in ("pitch", "roll", "yaw", "B1.y1", "P.t1", "H.hinge", "alpha_x", "H_z"):
+        c, p = runs["c"].column(name), runs["python"].column(name)
+        assert np.max(np.abs(c)) > 0, name
+        assert np.max(np.abs(c - p)) <= 1e-7 * np.max(np.abs(c)), name
+
+
+def test_the_python_engine_integrates_the_aux_states():
+    """Thermal lag and a thruster's delta-v on the Python engine: the same aux states as in C."""
+    env, act = _loads()
+    env = tuple(ThermalBending(member=e.member, curvature=e.curvature, sun=e.sun, lag=30.0)
+                if isinstance(e, ThermalBending) else e for e in env)
+    act = (Thruster(thrust=0.7, member="B1", position=(5.0, 0.1, 0.0), direction=(0.0, 1.0, 1.0), delta_v=True),)
+    model = build(_tree(env, act))
+    assert model.layout.n_aux == 6
+    orbit = ORBIT.to_orbit()
+    runs = {e: simulate(model, orbit, 10.0, output_interval=1.0, rtol=1e-10, atol=1e-13, engine=e)
+            for e in ("c", "python")}
+    assert all(r.success for r in runs.values()), {e: r.message for e, r in runs.items()}
+    aux = model.layout.aux
+    c, p = runs["c"].states[:, aux], runs["python"].states[:, aux]
+    assert np.max(np.abs(c[-1] - c[0])) > 0
+    assert np.max(np.abs(c - p)) <= 1e-8 * np.max(np.abs(c))

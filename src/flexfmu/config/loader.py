@@ -17,7 +17,6 @@ import math
 import numbers
 import re
 import sys
-from importlib import resources
 from pathlib import Path
 from typing import Any, Callable, Mapping, Optional, Union
 
@@ -51,7 +50,7 @@ from .model import (
 )
 from .schema import (FROM_FIELD, SAME, BadValue, Builtins, Collector, ConfigError, Problem, Reported, Table, boolean,
                      construct, describe, did_you_mean, integer, join, label, number, numbers_, override_items,
-                     parse_toml, parse_value, read_toml, string, table_keys, vector)
+                     package_data, parse_toml, parse_value, read_toml, string, table_keys, vector)
 
 __all__ = [
     "load_spacecraft",
@@ -98,7 +97,7 @@ CENTRAL_OVERRIDE_KEYS = ("tip_y", "tip_z", "damping_ratio")
 # built-in descriptions
 
 def _data_dir():
-    return resources.files("flexfmu").joinpath("data")
+    return package_data()
 
 
 #: the built-in descriptions (the one resolver of config.schema; the folder is looked up at

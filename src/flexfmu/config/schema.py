@@ -30,7 +30,6 @@ import numbers
 import re
 import sys
 import typing
-from importlib import resources
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Optional, Union
 
@@ -525,6 +524,14 @@ def override_items(overrides: Any, file: Optional[str], problems: list, typed: b
         yield name, list(value) if isinstance(value, tuple) else value, shown
 
 
+def package_data() -> Path:
+    """The package's data folder, src/flexfmu/data: what ``importlib.resources.files("flexfmu")
+    .joinpath("data")`` gives for a package on the file system (flexfmu, with its compiled core,
+    is never imported from a zip), without importing importlib.resources and its readers
+    (zipfile, tempfile: ~5 ms of every process)."""
+    return Path(__file__).parent.parent / "data"
+
+
 class Builtins:
     """The built-in descriptions of one ``kind`` (``src/flexfmu/data/<folder>/<name>.toml``):
     their names, paths, and :meth:`resolve` of a name or a file path."""
@@ -536,7 +543,7 @@ class Builtins:
         self.root = root          # the data folder, looked up at each use (default flexfmu/data)
 
     def _dir(self):
-        d = self.root() if self.root is not None else resources.files("flexfmu").joinpath("data")
+        d = self.root() if self.root is not None else package_data()
         for part in self.folder:
             d = d.joinpath(part)
         return d

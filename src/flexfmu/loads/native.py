@@ -15,7 +15,7 @@ import ctypes
 import numpy as np
 
 from .. import native
-from .registry import Environment, kinds
+from .registry import BUILTIN, Environment
 
 
 class _Env(ctypes.Structure):
@@ -40,7 +40,7 @@ def _lib():
         lib.fp_set_loads.restype = ctypes.c_int
         if lib.fl_sizeof_env() != ctypes.sizeof(_Env):
             raise native.NativeUnavailable(f"fl_env is {lib.fl_sizeof_env()} bytes in C, {ctypes.sizeof(_Env)} here")
-        for k in kinds():                       # every Python kind has its C twin in the registry
+        for k in BUILTIN:                       # every built-in kind has its C twin in the registry
             if lib.fl_kind_index(k.encode()) < 0:
                 raise native.NativeUnavailable(f"the compiled core has no load kind {k!r} "
                                                "(c/loads/fl_loads.c FL_KINDS)")
@@ -54,6 +54,10 @@ class NativeLoads:
     def __init__(self, env: Environment, orbit=None):
         lib = _lib()
         self.environment = env
+        twinless = sorted({ld.kind for ld in env.loads if lib.fl_kind_index(ld.kind.encode()) < 0})
+        if twinless:
+            raise ValueError(f"load kind {', '.join(map(repr, twinless))} has no compiled twin (c/loads/fl_loads.c "
+                             "FL_KINDS): run it on simulate's Python engine (engine 'python', --engine python)")
         iv, dv = env.packed(lambda k: lib.fl_kind_index(k.encode()))
         n_dv = int(dv.size)
         self.iv = np.ascontiguousarray(iv, np.int32)

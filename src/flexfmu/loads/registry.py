@@ -41,6 +41,8 @@ ENVIRONMENT = {kind: (_PHYSICS[kind], cls) for kind, cls in DESCRIPTIONS["enviro
 #: [[actuators]] kinds
 ACTUATORS = {kind: (_PHYSICS[kind], cls) for kind, cls in DESCRIPTIONS["actuators"].items()}
 TABLES = {"environment": ENVIRONMENT, "actuators": ACTUATORS}
+#: the kinds flexfmu ships, each with its compiled twin (checked when the core loads)
+BUILTIN = frozenset(_PHYSICS)
 FL_MAGIC = 0x4C464C46          # "FLFL" as a little-endian int32 (c/loads/fl_loads.h)
 FL_VERSION = 2
 FL_HEADER_INTS = 9
@@ -50,6 +52,41 @@ FL_ROW_INTS = 8
 def kinds() -> dict:
     """Every kind name -> (module, description class)."""
     return {**ENVIRONMENT, **ACTUATORS}
+
+
+def register(table: str, description: type, physics) -> None:
+    """Add a load kind from outside flexfmu (a user's module, a test) to ``table``
+    ("environment" or "actuators"): ``description`` its frozen dataclass (its fields are the
+    TOML keys; a ``name`` field, ``problems_in(sc, c)`` and ``requests(sc)``, as
+    :class:`flexfmu.config.environment.MagneticTorque`), ``physics`` its reference (``KIND``,
+    ``PAR``, ``INPUTS``, ``resolve``, ``apply``; optionally ``schedule``, ``aux_initial``,
+    ``aux_derivative``, as :mod:`flexfmu.loads.magnetic`).  Without a compiled twin it runs on
+    simulate's Python engine; the compiled core refuses a spacecraft that uses it, naming the
+    kind.  Raises ValueError on a bad table or a taken kind name."""
+    if table not in TABLES:
+        raise ValueError(f"table must be one of {', '.join(map(repr, TABLES))}, got {table!r}")
+    kind = getattr(physics, "KIND", None)
+    if not isinstance(kind, str) or not kind:
+        raise ValueError(f"the physics of a load kind needs a KIND name, got {kind!r}")
+    if kind in kinds():
+        raise ValueError(f"a load kind named {kind!r} is already registered")
+    missing = [a for a in ("PAR", "INPUTS", "resolve", "apply") if not hasattr(physics, a)]
+    if missing:
+        raise ValueError(f"load kind {kind!r}: its physics lacks {', '.join(missing)}")
+    DESCRIPTIONS[table][kind] = description
+    _PHYSICS[kind] = physics
+    TABLES[table][kind] = (physics, description)
+
+
+def unregister(kind: str) -> None:
+    """Remove a kind added by :func:`register` (the built-in kinds stay); KeyError if absent."""
+    if kind in BUILTIN:
+        raise KeyError(f"{kind!r} is a built-in load kind")
+    for table, reg in TABLES.items():
+        if kind in reg:
+            del reg[kind], DESCRIPTIONS[table][kind], _PHYSICS[kind]
+            return
+    raise KeyError(f"no added load kind named {kind!r}")
 
 
 def _aux_of(spec, name: str) -> tuple:

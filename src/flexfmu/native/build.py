@@ -13,13 +13,21 @@ it is stale and is not used.
 """
 from __future__ import annotations
 
-import hashlib
 import os
 import platform
-import shutil
-import subprocess
 import sys
-import tempfile
+
+try:        # the interpreter's own SHA-256: hashlib would load OpenSSL (_hashlib, ~3 ms of every
+    from _sha256 import sha256    # process, for the hash of the sources checked at each import)
+except ImportError:               # pragma: no cover - Python >= 3.12 names it _sha2, others lack it
+    try:
+        from _sha2 import sha256
+    except ImportError:
+        from hashlib import sha256
+
+# shutil, subprocess and tempfile are imported where a compiler is looked for or run: every
+# ``import flexfmu.native`` loads this module to check the library's source hash, and those
+# three cost ~3 ms of each process that never compiles
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SRC_DIR = os.path.join(HERE, "c")
@@ -56,7 +64,7 @@ def flags() -> list[str]:
 
 def source_hash(src_dir: str = SRC_DIR) -> str:
     """sha256 (20 hex digits) of the sources, headers and flags."""
-    h = hashlib.sha256()
+    h = sha256()
     for name in SOURCES + HEADERS:
         with open(os.path.join(src_dir, name), "rb") as f:
             h.update(name.encode() + b"\0" + f.read() + b"\0")
@@ -66,6 +74,8 @@ def source_hash(src_dir: str = SRC_DIR) -> str:
 
 def find_compiler() -> str | None:
     """$CC if set, else the first of cc, gcc, clang on PATH."""
+    import shutil
+
     cc = os.environ.get("CC")
     if cc:
         if shutil.which(cc.split()[0]) is None:
@@ -81,6 +91,9 @@ def find_compiler() -> str | None:
 def compile_library(dest_dir: str, src_dir: str = SRC_DIR) -> str:
     """Compile the library into ``dest_dir`` (created if needed), atomically:
     written under a temporary name, then renamed.  Returns its path."""
+    import subprocess
+    import tempfile
+
     cc = find_compiler()
     if cc is None:
         raise CompileError("no C compiler found (set CC, or install cc/gcc/clang)")
