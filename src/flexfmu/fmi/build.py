@@ -285,10 +285,9 @@ def source_fingerprint(kind: str, toml_text: Optional[str]) -> str:
     return h.hexdigest()
 
 
-def fmu_is_current(path: Union[str, Path], toml_text: Optional[str] = None) -> bool:
-    """Whether the FMU at ``path`` was built by this flexfmu's sources (and, given
-    ``toml_text``, from that spacecraft description).  False for FMUs of other
-    flexfmu sources, without build information, or unreadable."""
+def read_build_info(path: Union[str, Path]) -> Optional[tuple]:
+    """(build information dict, embedded spacecraft description text or None) of the FMU at
+    ``path`` (any kind flexfmu builds); None when it has no build information or is unreadable."""
     try:
         with zipfile.ZipFile(path) as z:
             info = json.loads(z.read(f"resources/{BUILD_INFO}"))
@@ -296,7 +295,18 @@ def fmu_is_current(path: Union[str, Path], toml_text: Optional[str] = None) -> b
             embedded = (z.read("resources/spacecraft.toml").decode("utf-8")
                         if "resources/spacecraft.toml" in names else None)
     except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        return None
+    return (info, embedded) if isinstance(info, dict) else None
+
+
+def fmu_is_current(path: Union[str, Path], toml_text: Optional[str] = None) -> bool:
+    """Whether the FMU at ``path`` was built by this flexfmu's sources (and, given
+    ``toml_text``, from that spacecraft description).  False for FMUs of other
+    flexfmu sources, without build information, or unreadable."""
+    read = read_build_info(path)
+    if read is None:
         return False
+    info, embedded = read
     if toml_text is not None and embedded != toml_text:
         return False
     return info.get("fingerprint") == source_fingerprint(str(info.get("kind")), embedded)

@@ -63,7 +63,7 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 import numpy as np
 
 from ..native import build as core_build
-from .build import UNITS, _build_lock, _ident, _write_atomically
+from .build import BUILD_INFO, UNITS, _build_lock, _ident, _write_atomically, read_build_info
 from .build import _units_xml as _unit_definitions
 
 HERE = Path(__file__).resolve().parent
@@ -88,7 +88,6 @@ FMI_VERSIONS = (2, 3)
 DATA_SOURCE = "ffm_data.c"
 GUID_PLACEHOLDER = "@FLEXFMU-NATIVE-GUID@"
 FINGERPRINT_PLACEHOLDER = "0x0123456789abcdefULL /* @FINGERPRINT@ */"
-BUILD_INFO = "flexfmu_build.json"
 NATIVE_KIND = "spacecraft-native"
 # the parts of flexfmu a native FMU's tables are computed from (its rebuild fingerprint)
 FINGERPRINTED = ("config", "data", "dynamics", "fem", "native", "loads", "fmi/spacecraft_slave.py", "fmi/slavebase.py",
@@ -797,12 +796,10 @@ def native_source_fingerprint(toml_text: str) -> str:
 def native_fmu_is_current(path: Union[str, Path], toml_text: Optional[str] = None, fmi_version: int = 2) -> bool:
     """Whether the native FMU at ``path`` was built by these sources (and from ``toml_text``) for
     ``fmi_version`` (an FMU built before FMI 3.0 existed counts as FMI 2.0)."""
-    try:
-        with zipfile.ZipFile(path) as z:
-            info = json.loads(z.read(f"resources/{BUILD_INFO}"))
-            embedded = z.read("resources/spacecraft.toml").decode("utf-8")
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+    read = read_build_info(path)
+    if read is None or read[1] is None:
         return False
+    info, embedded = read
     if info.get("kind") != NATIVE_KIND or (toml_text is not None and embedded != toml_text):
         return False
     if info.get("fmi_version", 2) != fmi_version:

@@ -35,7 +35,7 @@ from xml.dom.minidom import parseString
 from xml.etree.ElementTree import Element, SubElement, fromstring, tostring
 
 from ..native import build as core_build
-from .build import _build_lock, _ident, _write_atomically, model_description_xml
+from .build import BUILD_INFO, _build_lock, _ident, _write_atomically, model_description_xml, read_build_info
 from .native_build import (CORE_DIR, NativeBuildError, _c_array, _c_double, _c_string, _platform_dir, _run,
                            _zip_fmu, compile_flags)
 
@@ -52,7 +52,6 @@ FMI3_CATEGORIES = (("logStatusWarning", "warnings"), ("logStatusDiscard", "fmi3D
                    ("logStatusError", "errors"), ("logStatusFatal", "fatal errors"), ("logAll", "every message"))
 MODEL_FILES = {"orbit": ("orbit_fmu", "orbit_model.c"), "controller": ("controller_fmu", "controller_model.c")}
 DATA_SOURCE = "sfm_data.c"
-BUILD_INFO = "flexfmu_build.json"
 GUID_PLACEHOLDER = "@FLEXFMU-NATIVE-GUID@"
 FINGERPRINT_PLACEHOLDER = "0x0123456789abcdefULL /* @FINGERPRINT@ */"
 WEIGHTS = ("q_angle", "q_rate", "q_modal", "q_modal_rate", "r_torque")
@@ -171,16 +170,10 @@ def native_small_is_current(path: Union[str, Path], kind: str, toml_text: Option
     sources for ``fmi_version``, with ``weights`` (default: none, the slave's own) and, given
     ``toml_text``, for that spacecraft description.  False for another kind, an FMU without build
     information or unreadable."""
-    import zipfile
-
-    try:
-        with zipfile.ZipFile(path) as z:
-            info = json.loads(z.read(f"resources/{BUILD_INFO}"))
-            names = set(z.namelist())
-            embedded = (z.read("resources/spacecraft.toml").decode("utf-8")
-                        if "resources/spacecraft.toml" in names else None)
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+    read = read_build_info(path)
+    if read is None:
         return False
+    info, embedded = read
     if info.get("kind") != f"{kind}-native" or info.get("weights", {}) != dict(weights or {}):
         return False
     if info.get("fmi_version", 2) != fmi_version or (toml_text is not None and embedded != toml_text):
