@@ -149,12 +149,14 @@ def print_tables(case: str, stop: float, interval: float, repeat: int, rows: lis
         e = "reference" if r["ref"] else f"{r['error']:.2e}"
         inner = "" if r["inner"] != r["inner"] else f"{r['inner']:.3f}"
         print(f"| {r['label']} | {e} | {r['wall']:.2f} | {r['cpu']:.2f} | {inner} |")
-    print(f"\nEqual accuracy: for each flexfmu C-engine run, the Basilisk run of least process "
-          f"wall among those whose error is at most {SLACK:g} x flexfmu's; ratios of medians (Basilisk / flexfmu).\n")
+    print(f"\nEqual accuracy: for each flexfmu C-engine run (the script, and the `flexfmu simulate` command), "
+          f"the Basilisk run of least process wall among those whose error is at most {SLACK:g} x flexfmu's; "
+          f"ratios of medians (Basilisk / flexfmu).\n")
     print("| flexfmu run | error | Basilisk run | error | wall ratio | CPU ratio | integration ratio |")
     print("|---|---|---|---|---|---|---|")
     for f in rows:
-        if f["ref"] or f.get("failed") or not f["label"].startswith("flexfmu C engine"):
+        if f["ref"] or f.get("failed") or not f["label"].startswith(("flexfmu C engine",
+                                                                      "flexfmu simulate --engine c")):
             continue
         ok = [b for b in rows if b["code"] == "Basilisk" and not b["ref"] and not b.get("failed")
               and b["error"] <= SLACK * f["error"]]
@@ -162,8 +164,9 @@ def print_tables(case: str, stop: float, interval: float, repeat: int, rows: lis
             print(f"| {f['label']} | {f['error']:.2e} | none as accurate | | | | |")
             continue
         b = min(ok, key=lambda r: r["wall"])
+        inner = b["inner"] / f["inner"]                   # the command reports no integration figure: nan
         print(f"| {f['label']} | {f['error']:.2e} | {b['label']} | {b['error']:.2e} | {b['wall'] / f['wall']:.1f} "
-              f"| {b['cpu'] / f['cpu']:.1f} | {b['inner'] / f['inner']:.0f} |")
+              f"| {b['cpu'] / f['cpu']:.1f} | {'' if inner != inner else f'{inner:.0f}'} |")
 
 
 def main(argv=None) -> int:

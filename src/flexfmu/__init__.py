@@ -26,16 +26,16 @@ def run(scenario, overrides=None, **kwargs):
     A path ending in ``.ssp`` is an SSP file, imported and run (:func:`flexfmu.ssp.run.run`).
     See :func:`flexfmu.cosim.run.run`."""
     if str(scenario).lower().endswith(".ssp"):
-        from .ssp.run import run as _run
+        from .ssp.run import run as _run  # lazy: `import flexfmu` (each FMU's bootstrap) imports nothing else
     else:
-        from .cosim.run import run as _run
+        from .cosim.run import run as _run  # lazy: `import flexfmu` (each FMU's bootstrap) imports nothing else
 
     return _run(scenario, overrides, **kwargs)
 
 
 def __getattr__(name):
     if name == "batch":               # the package flexfmu.batch, which is callable (flexfmu.batch.run)
-        import importlib
+        import importlib  # lazy: `import flexfmu` loads no module beyond the interpreter's start-up set
 
         return importlib.import_module(".batch", __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -26,10 +26,11 @@ import json
 import os
 import shlex
 import sys
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Iterator, Optional, Sequence
 
 from .problems import ConfigError, Problem
 
@@ -49,8 +50,37 @@ class OutputError(ConfigError):
         ValueError.__init__(self, f"output folder {path}: {message}")
 
 
+@contextmanager
+def replacing(path) -> Iterator[Path]:
+    """``with replacing(p) as tmp:`` write the file ``tmp`` (``p`` + ``.tmp``, in the same folder);
+    when the block ends it is renamed over ``p`` (``os.replace``: a reader sees the old file or
+    the new one, never a part) and on an error removed (``p`` untouched).  The one atomic write
+    of the run, batch, SSP and report files."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def lock_exclusively(fd: int, folder: Path, busy: str, failed: str) -> None:
+    """An exclusive lock, without waiting, on ``fd`` (the open lock file of ``folder``):
+    OutputError ``busy`` when another process holds it, ``failed: <reason>`` on another
+    failure; ``fd`` is closed when the lock is not taken."""
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as e:
+        os.close(fd)
+        if e.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+            raise OutputError(folder, busy) from None
+        raise OutputError(folder, f"{failed}: {e.strerror or e}") from None
 
 
 def _blocking_ancestor(path: Path) -> Optional[Path]:
@@ -109,14 +139,8 @@ class OutputFolder:
             fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as e:
             raise OutputError(self.path, f"not writable ({e.strerror or e} on {lock.name})") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as e:
-            os.close(fd)
-            if e.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                raise OutputError(self.path, f"another flexfmu run is writing into it (lock {lock} is held); "
-                                             "wait for it to finish or choose another --out") from None
-            raise OutputError(self.path, f"cannot lock {lock}: {e.strerror or e}") from None
+        lock_exclusively(fd, self.path, f"another flexfmu run is writing into it (lock {lock} is held); "
+                                        "wait for it to finish or choose another --out", f"cannot lock {lock}")
         self._fd = fd
 
     def _unlock(self) -> None:

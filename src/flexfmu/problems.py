@@ -1,6 +1,8 @@
 """Problems with an input, reported together: :class:`Problem` (file, dotted key path,
 what), :class:`ConfigError` (every problem of an input, raised at once) and
-:class:`Collector` (accumulates problems before raising).
+:class:`Collector` (accumulates problems before raising); for the finite-element
+objects of :mod:`flexfmu.fem`, :class:`FEMError` (a ConfigError keyed by the object's
+fields) and :class:`Problems` (its collector, with the checks of numbers).
 
 The base of every layer that checks input: the description readers (:mod:`flexfmu.config`,
 with the table reader of :mod:`flexfmu.config.schema`), the loads, the FE stages, the
@@ -10,9 +12,10 @@ embedded copy of the package.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, Iterable, Optional, Union
 
-__all__ = ["Problem", "ConfigError", "Collector"]
+__all__ = ["Problem", "ConfigError", "Collector", "FEMError", "Problems"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -113,5 +116,89 @@ class Collector:
         return cls(self.problems, None if self.file else self.owner)
 
     def raise_if_any(self, cls: type = ConfigError) -> None:
+        if self.problems:
+            raise self.error(cls)
+
+
+class FEMError(ConfigError):
+    """Invalid finite-element input (:mod:`flexfmu.fem`): ``owner`` names the object or
+    function that validated it (``"BeamSection"``, ``"lumped_modes"``), ``problems`` one
+    Problem per bad field (its key the field's name, no file: the FE objects are built in
+    Python; a stage file's reader adds its file and key path, Collector.extend).  The
+    message is ``owner: field: what; field: what``."""
+
+    def __init__(self, owner: str, problems: Iterable[Union[Problem, tuple[str, str]]]):
+        """``problems``: Problems or ``(field, message)`` pairs."""
+        self.owner = owner
+        self.problems = [p if isinstance(p, Problem) else Problem(str(p[0]), str(p[1])) for p in problems]
+        self.where = owner
+        ValueError.__init__(self, f"{owner}: " + "; ".join(f"{p.key}: {p.message}" for p in self.problems))
+
+    def __reduce__(self):
+        # rebuilt from owner and problems (the default would call FEMError(message))
+        return type(self), (self.owner, self.problems)
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """Names of the offending fields, in the order they were found."""
+        return tuple(p.key for p in self.problems)
+
+
+class Problems(Collector):
+    """The problems of one finite-element object being validated, keyed by field; one
+    FEMError with all of them::
+
+        p = Problems("BeamSection")
+        p.positive("EA", self.EA)
+        p.raise_if_any()
+    """
+
+    def __init__(self, owner: str) -> None:
+        super().__init__(owner)
+
+    @property
+    def items(self) -> list[tuple[str, str]]:
+        """The ``(field, message)`` pairs so far."""
+        return [(p.key, p.message) for p in self.problems]
+
+    def number(self, name: str, value: object) -> Optional[float]:
+        """``value`` as a float, or None with a problem recorded (not a real number, NaN)."""
+        if isinstance(value, bool):
+            self.add(name, f"must be a real number, got {value!r}")
+            return None
+        try:
+            x = float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            self.add(name, f"must be a real number, got {value!r}")
+            return None
+        if math.isnan(x):
+            self.add(name, "must not be NaN")
+            return None
+        return x
+
+    def positive(self, name: str, value: object, *, allow_inf: bool = False) -> None:
+        """A finite number > 0 (``allow_inf``: +inf too, a rigid limit)."""
+        x = self.number(name, value)
+        if x is None:
+            return
+        if math.isinf(x) and not (allow_inf and x > 0):
+            self.add(name, f"must be finite, got {x!r}")
+        elif x <= 0.0:
+            self.add(name, f"must be > 0, got {x!r}")
+
+    def non_negative(self, name: str, value: object) -> None:
+        """A finite number >= 0."""
+        x = self.number(name, value)
+        if x is None:
+            return
+        if math.isinf(x):
+            self.add(name, f"must be finite, got {x!r}")
+        elif x < 0.0:
+            self.add(name, f"must be >= 0, got {x!r}")
+
+    def error(self, cls: type = FEMError) -> FEMError:
+        return cls(self.owner, self.problems)
+
+    def raise_if_any(self, cls: type = FEMError) -> None:
         if self.problems:
             raise self.error(cls)

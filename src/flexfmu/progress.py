@@ -17,6 +17,7 @@ wall time per member finished in this session times the members left (a batch)."
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 
@@ -38,7 +39,7 @@ class _Reporter:
         self.bar = None
 
     def _make_bar(self, **kw):
-        from tqdm import tqdm
+        from tqdm import tqdm  # lazy: tqdm takes ~70 ms to import and only a terminal draws a bar
 
         # mininterval/miniters: redraw at most 10 times a second whatever the call rate
         cols, rows = self._size()
@@ -48,8 +49,6 @@ class _Reporter:
     def _size(self) -> tuple[int, int]:
         """The terminal's (columns, lines); (100, 24) where it reports none: tqdm draws no bar on a
         pty of size 0 (a bar beyond the last line is hidden)."""
-        import os
-
         try:
             size = os.get_terminal_size(self.stream.fileno())
             cols, rows = size.columns, size.lines
@@ -87,8 +86,6 @@ GAP_VARIABLE = "FLEXFMU_PROGRESS_GAP"
 def log_gap(default: float = 1.0) -> float:
     """The least seconds between two lines in a log: FLEXFMU_PROGRESS_GAP, else ``default``.
     ValueError naming the variable for a value that is not a number >= 0."""
-    import os
-
     text = os.environ.get(GAP_VARIABLE)
     if text is None or not text.strip():
         return default

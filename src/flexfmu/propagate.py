@@ -62,7 +62,7 @@ def initial_state(model: SystemModel, orbit: KeplerOrbit) -> np.ndarray:
     x[lay.p_dot] = model.pdot0
     x[lay.wheels] = [w.speed for w in sc.wheels]
     if lay.n_aux:                       # the loads' states (thermal lag, thruster delta-v): flexfmu.loads
-        from .loads.registry import aux_initial
+        from .loads.registry import aux_initial  # lazy: the loads' physics, only for a craft with load states
 
         x[lay.aux] = aux_initial(model, orbit, x)
     return x
@@ -111,6 +111,68 @@ def absolute_tolerances(model: SystemModel, atol: float = 1e-12) -> np.ndarray:
     return a
 
 
+def breakpoint_eps(t: float) -> float:
+    """Half-width [s] of a breakpoint: 1e-9 max(1, |t|) (propagate.c's bp_eps): a time within
+    it of a breakpoint is taken to be on it, and the one-sided rates are taken that far off."""
+    return 1e-9 * max(1.0, abs(t))
+
+
+def lengths_one_sided(model: SystemModel, tb: float, side: float):
+    """(l, l_dot, l_ddot) arrays of the deploying members at breakpoint tb [s]: l(tb) with the
+    rates of the right (``side`` +1) or left (-1) limit, those at tb + side x breakpoint_eps(tb)
+    (propagate.c's one_sided, operation for operation)."""
+    l, _, _ = lengths_at(model, tb)
+    _, ld, ldd = lengths_at(model, tb + side * breakpoint_eps(tb))
+    return l, ld, ldd
+
+
+def check_convention(convention) -> str:
+    """``convention`` if it is one of native.FP_CONVENTIONS, else ValueError naming the argument."""
+    if convention not in native.FP_CONVENTIONS:
+        raise ValueError(f"convention must be one of {', '.join(map(repr, native.FP_CONVENTIONS))}, "
+                         f"got {convention!r}")
+    return convention
+
+
+def jump_lengths(model: SystemModel, tb: float, convention: str) -> tuple:
+    """(before, after) lengths of the velocity jump at breakpoint tb [s]: the one-sided limits
+    ("exact") or the profile at tb -+ breakpoint_eps(tb) ("simulate")."""
+    if convention == "exact":
+        return lengths_one_sided(model, tb, -1.0), lengths_one_sided(model, tb, 1.0)
+    e = breakpoint_eps(tb)
+    return lengths_at(model, tb - e), lengths_at(model, tb + e)
+
+
+class PieceLengths:
+    """The lengths a right-hand side of one solver run over [a, b] [s] sees ("exact"
+    convention): the profiles' right limit at a and left limit at b where they are deployment
+    breakpoints (``breakpoints``: (time, jumps) pairs), within breakpoint_eps of them (a solver's
+    last stage at a + (b - a) may miss b by an ulp); None elsewhere (the profile at t).  The
+    "simulate" convention: None everywhere."""
+
+    def __init__(self, model: SystemModel, breakpoints: Sequence[tuple[float, bool]], convention: str):
+        self.model, self.exact = model, check_convention(convention) == "exact"
+        self.times = [tb for tb, _ in breakpoints]
+        self.ends: list = []                # (t, half-width, lengths) of the current run
+
+    def start(self, a: float, b: float) -> None:
+        """The next solver run integrates [a, b] [s]."""
+        self.ends = []
+        if not self.exact:
+            return
+        for t, side in ((a, 1.0), (b, -1.0)):      # a zero-length run: its start wins
+            tb = next((tb for tb in self.times if abs(tb - t) <= breakpoint_eps(tb)), None)
+            if tb is not None:
+                self.ends.append((t, breakpoint_eps(tb), lengths_one_sided(self.model, tb, side)))
+
+    def at(self, t: float):
+        """(l, l_dot, l_ddot) to use at t [s], or None: the profile at t."""
+        for te, e, lengths in self.ends:
+            if abs(t - te) <= e:
+                return lengths
+        return None
+
+
 def deployment_breakpoints(model: SystemModel, stop_time: float) -> list[tuple[float, bool]]:
     """(time, jumps) breakpoints in [0, stop_time): ``jumps`` when the velocity is discontinuous."""
     out: dict[float, bool] = {}
@@ -142,7 +204,8 @@ class AdvanceStats:
     h_next: float
 
 
-@dataclass(frozen=True)
+# eq=False: array fields have no value equality (a generated == would raise), so compare by identity
+@dataclass(frozen=True, eq=False)
 class AdvanceResult:
     """Result of one :meth:`Propagator.advance`.
 
@@ -193,12 +256,15 @@ class Propagator:
     ``orbit`` the Keplerian orbit used by :meth:`advance` calls that give no
     ``theta_dot``/``n2``; ``tumble_limit`` [rad] (None: no limit) on ``tumble_axes``;
     ``h_max`` [s] and ``max_steps`` (step attempts per call, 0: no limit) bound the
-    integrator.  ``convention`` at the deployment breakpoints: "simulate" (the default) as
-    :func:`flexfmu.simulate.simulate` (the lengths of a velocity jump at tb -+ 1e-9 max(1, |tb|),
-    the profile at t everywhere: both agree to round-off, the momenta are conserved across a
-    jump to ~l_dot eps / l, 1e-10), or "exact" (the jump at l(tb) with the one-sided rates,
-    momenta conserved to round-off; the integration leaving a breakpoint, and samples there,
-    see the profile's right limit).
+    integrator.  ``convention`` at the deployment breakpoints: "exact" (the default: the
+    velocity jump at l(tb) with the one-sided rates, the momenta conserved to round-off; the
+    step leaving a breakpoint sees the profiles' right limit there, the step ending on one
+    their left limit), or "simulate" (the earlier convention, kept to reproduce results
+    made with it: the lengths of the jump at tb -+ 1e-9 max(1, |tb|) and the profile at t in
+    every right-hand side; the momenta are conserved across a jump to ~l_dot eps / l, 1e-10).
+    :class:`PythonPropagator` and :func:`flexfmu.simulate.simulate` take the same conventions.
+    In both, a sample at a breakpoint is the state after its jump with the outputs of the
+    profiles' right limit (:func:`lengths_one_sided`).
     Raises ValueError on bad arguments, NativeUnavailable without the core.
     Not thread-safe: one per thread.
     """
@@ -206,7 +272,7 @@ class Propagator:
     def __init__(self, model: SystemModel, rtol: float = 1e-9, atol: float = 1e-12, *,
                  orbit: Optional[KeplerOrbit] = None, tumble_limit: Optional[float] = None,
                  tumble_axes: Sequence[str] = ("pitch", "roll"), h_max: float = math.inf, max_steps: int = 0,
-                 convention: str = "simulate", core: Optional[native.Core] = None):
+                 convention: str = "exact", core: Optional[native.Core] = None):
         rtol, atol = _tolerances(rtol, atol)
         self.model = model
         self.core = core if core is not None else native.Core(model)
@@ -230,9 +296,7 @@ class Propagator:
         self.loads = None
         if orbit is not None:
             self.set_orbit(orbit)
-        if convention not in native.FP_CONVENTIONS:
-            raise ValueError(f"convention must be one of {', '.join(map(repr, native.FP_CONVENTIONS))}, "
-                             f"got {convention!r}")
+        check_convention(convention)
         self._lib.fp_set_convention(self._p, native.FP_CONVENTIONS[convention])
         self.convention = convention
         self.set_tumble(tumble_limit, tumble_axes)
@@ -272,7 +336,7 @@ class Propagator:
         """Evaluate the environment and actuator loads ``loads`` (a :class:`flexfmu.loads.native.NativeLoads`,
         kept alive here; None: none) in every right-hand side and output; the C loop sets their orbit
         state at each time of calls on the orbit."""
-        from .loads.native import _lib
+        from .loads.native import _lib  # lazy: the loads' compiled library, only where loads are set
 
         if loads is not None and self.orbit is not None:
             loads.set_orbit(self.orbit)
@@ -451,12 +515,12 @@ def _environment(prop: Propagator, orbit: KeplerOrbit):
     sc = prop.model.spacecraft
     if not (getattr(sc, "environment", ()) or getattr(sc, "actuators", ())):
         return None                      # as registry.resolve, without importing the loads' physics
-    from .loads import registry
+    from .loads import registry  # lazy: the loads' physics, only for a craft with loads
 
     env = registry.resolve(prop.model)
     if env is None:
         return None
-    from .loads.native import NativeLoads
+    from .loads.native import NativeLoads  # lazy: the loads' compiled library, only for a craft with loads
 
     loads = NativeLoads(env, orbit)
     prop.set_loads(loads)
@@ -467,7 +531,7 @@ def _load_schedule(model: SystemModel, loads, u: Inputs):
     """The Schedule of ``loads`` over ``u`` (None without loads)."""
     if not loads:
         return None
-    from .loads import schedule
+    from .loads import schedule  # lazy: the time-table loads, only when a run has some
 
     return schedule(model, loads, u)
 
@@ -489,13 +553,15 @@ class PythonPropagator:
     """:class:`Propagator`'s interface over the reference equations, for where the compiled
     core is not available (an FMU without its library): scipy's DOP853 over
     :func:`flexfmu.dynamics.eom.derivative`, restarted at every deployment breakpoint, with
-    the velocity jumps of the "simulate" convention, the step size carried from one
-    :meth:`advance` to the next (``step``).  The same results as :class:`Propagator` to the
-    tolerance.  No environment loads and no tumble limit (they need the core).  Units: SI."""
+    the velocity jumps and one-sided limits of ``convention`` (as :class:`Propagator`:
+    "exact", the default, or "simulate"), the step size carried from one :meth:`advance` to
+    the next (``step``).  The same results as :class:`Propagator` to the tolerance.  No
+    environment loads and no tumble limit (they need the core).  Units: SI."""
 
     def __init__(self, model: SystemModel, rtol: float = 1e-9, atol: float = 1e-12, *,
-                 orbit: Optional[KeplerOrbit] = None):
+                 orbit: Optional[KeplerOrbit] = None, convention: str = "exact"):
         self.rtol, atol = _tolerances(rtol, atol)
+        self.convention = check_convention(convention)
         self.model, self.orbit = model, orbit
         self.atol = absolute_tolerances(model, atol)
         self.size = model.layout.size
@@ -503,10 +569,7 @@ class PythonPropagator:
         self.step = 0.0                     # the step size the next call tries first [s] (0: selected)
         self._rates = None                  # (t0, torque rate, Q rate) of set_input_rates
 
-    @staticmethod
-    def _eps(t: float) -> float:
-        """Half-width [s] of a breakpoint: 1e-9 max(1, |t|) (simulate's)."""
-        return 1e-9 * max(1.0, abs(t))
+    _eps = staticmethod(breakpoint_eps)
 
     def reset_step(self) -> None:
         self.step = 0.0
@@ -525,22 +588,24 @@ class PythonPropagator:
         x = np.array(_f64("x", x, self.size))
         for tb, jumps in self.breakpoints:
             if jumps and abs(tb - t) <= self._eps(tb):
-                e = self._eps(tb)
-                x = velocity_jump(self.model, tb, x, lengths_at(self.model, tb - e), lengths_at(self.model, tb + e))
+                x = velocity_jump(self.model, tb, x, *jump_lengths(self.model, tb, self.convention))
         return x
 
     def _rhs(self, inputs: Inputs, theta_dot, n2, counter: list):
         model, rates, orbit = self.model, self._rates, self.orbit
+        piece = PieceLengths(model, self.breakpoints, self.convention)
 
         def rhs(t, y):
             counter[0] += 1
             u = inputs
             if rates is not None:           # a linear load: the inputs move along its slope
                 u = Inputs(u.torque + rates[1] * (t - rates[0]), u.Q + rates[2] * (t - rates[0]), u.wheel)
+            lengths = piece.at(t)
             if theta_dot is None:
                 _, thd, _, _, nn = orbit.state_scalar(t)
-                return derivative(model, t, y, u, thd, nn)[0]
-            return derivative(model, t, y, u, theta_dot, n2)[0]
+                return derivative(model, t, y, u, thd, nn, lengths)[0]
+            return derivative(model, t, y, u, theta_dot, n2, lengths)[0]
+        rhs.piece = piece
         return rhs
 
     def advance(self, x: np.ndarray, t: float, t_end: float, inputs: Optional[Inputs] = None,
@@ -549,7 +614,7 @@ class PythonPropagator:
         """As :meth:`Propagator.advance` without samples: (t, x) to t_end [s], the inputs held,
         ``theta_dot`` [rad/s] and ``n2`` [1/s^2] held (both) or from ``orbit`` (neither); status
         "ok" or "failed" (``t``, ``x`` where the solver stopped, ``message`` why)."""
-        from scipy.integrate import solve_ivp          # heavy: only where the core is missing
+        from scipy.integrate import solve_ivp  # lazy: heavy, only where the core is missing
 
         t, t_end = _scalar("t", t), _scalar("t_end", t_end)
         if not t_end >= t:
@@ -568,6 +633,7 @@ class PythonPropagator:
             if a != t and any(j for tb, j in inner if tb == a):
                 x, jumps = self.jump(a, x), jumps + 1
             first = min(self.step, b - a) if self.step > 0 else None
+            rhs.piece.start(a, b)
             sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=self.rtol, atol=self.atol, first_step=first)
             steps += max(sol.t.size - 1, 0)
             if sol.t.size > 2:              # the last step is cut at b: keep the one before as well

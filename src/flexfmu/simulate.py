@@ -16,11 +16,8 @@ Solver failure is data: the result carries ``status``, ``message``,
 """
 from __future__ import annotations
 
-import csv
 import io
 import math
-import signal
-import threading
 import time as _time
 import warnings as _warnings
 from dataclasses import dataclass, field
@@ -37,11 +34,11 @@ from .dynamics.eom import Inputs, derivative, evaluate, lengths_at, stiffness_da
 from .dynamics.invariants import velocity_jump
 from .dynamics.outputs import evaluate_outputs, output_specs
 from .dynamics.structure import SystemModel, build
-from .loads import schedule
 from .native.textout import csv_rows
 from .orbit import KeplerOrbit
-from .propagate import (MIN_RTOL, Propagator, _environment, _load_schedule, _rhs_cost, absolute_tolerances,
-                        deployment_breakpoints, initial_state)
+from .propagate import (MIN_RTOL, PieceLengths, Propagator, _environment, _load_schedule, _rhs_cost,
+                        absolute_tolerances, breakpoint_eps, check_convention, deployment_breakpoints, initial_state,
+                        jump_lengths, lengths_one_sided)
 
 #: scipy's solver classes by name (imported only when the Python driver runs: the C path
 #: never needs scipy.integrate, whose import is a third of a short run's process wall)
@@ -55,7 +52,8 @@ MAX_SAMPLES = 10_000_000       # rows: ~ 4 GB of outputs for pmc
 STATUS_NAMES = {0: "completed", 1: "tumbled", -1: "failed", -2: "interrupted"}
 
 
-@dataclass
+# eq=False: array fields have no value equality (a generated == would raise), so compare by identity
+@dataclass(eq=False)
 class SimulationResult:
     """Outputs ``y`` (len(t), len(names)) at times ``t`` [s]; ``states`` the raw
     state vectors; ``status`` 0 success, -1 integration failure, -2 interrupted
@@ -233,10 +231,14 @@ def natural_frequencies(model: SystemModel, orbit: KeplerOrbit, t: float = 0.0,
     """(frequency [Hz], dominant coordinate names) of the elastic modes at time ``t`` [s]
     (attitude free, see :func:`_modes`), increasing; empty when there is no estimate."""
     x = initial_state(model, orbit) if x is None else x
-    m = _modes(model, orbit, t, x)
-    if m is None:
+    return _frequencies(model, _modes(model, orbit, t, x))
+
+
+def _frequencies(model: SystemModel, modes) -> list[tuple[float, list]]:
+    """natural_frequencies of the result ``modes`` of :func:`_modes` (None: no estimate)."""
+    if modes is None:
         return []
-    w2, V, M = m
+    w2, V, M = modes
     names = [c.name for c in model.layout.coordinates]
     return [(math.sqrt(w) / (2 * math.pi), _dominant(V, M, i, names)) for i, w in enumerate(w2)]
 
@@ -316,8 +318,12 @@ def stiffness_warning(model: SystemModel, orbit: KeplerOrbit, stop_time: float, 
                     f"Reduce the initial deflection, the stiffness or the modes of {who}, or shorten the run")
     if bound is None:
         return None
-    times = sorted({0.0, stop_time, *[b for b, _ in deployment_breakpoints(model, stop_time)]})
-    best = max((fc for t in times for fc in natural_frequencies(model, orbit, t, x)), default=None)
+    # the modes change in time only with the deployed lengths (K and M of _modes): without a
+    # deploying member those at t = 0 (m0) hold for the whole run
+    later = sorted({stop_time, *[b for b, _ in deployment_breakpoints(model, stop_time)]} - {0.0}) \
+        if model.deploying else []
+    freqs = _frequencies(model, m0) + [fc for t in later for fc in natural_frequencies(model, orbit, t, x)]
+    best = max(freqs, default=None)
     if best is None or best[0] <= 0:
         return None
     f, coords = best
@@ -345,6 +351,8 @@ class CsvWriter:
     flushed per chunk, so the file is valid (whole rows) after every chunk."""
 
     def __init__(self, path: Path, names: list):
+        import csv  # lazy: the header's quoting; a run through the API writes no file (its start-up)
+
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.rows = 0
@@ -400,6 +408,9 @@ class SigintFlag:
         return self.requested
 
     def __enter__(self) -> "SigintFlag":
+        import signal  # lazy: only a command line catches Ctrl-C (the API's start-up)
+        import threading  # lazy: as signal
+
         if threading.current_thread() is threading.main_thread():
             if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
                 return self                     # ignored by our parent (nohup, `cmd &`): stays ignored
@@ -408,6 +419,8 @@ class SigintFlag:
 
     def __exit__(self, *exc) -> None:
         if self._old is not None:
+            import signal  # lazy: as in __enter__
+
             signal.signal(signal.SIGINT, self._old)
             self._old = None
 
@@ -437,7 +450,7 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
              sink: Optional[Callable[[np.ndarray, np.ndarray], None]] = None,
              should_stop: Optional[Callable[[], bool]] = None,
              warn: Optional[Callable[[str], None]] = None,
-             flush_every: float = 0.5, engine: str = "auto", loads=()) -> SimulationResult:
+             flush_every: float = 0.5, engine: str = "auto", loads=(), convention: str = "exact") -> SimulationResult:
     """Integrate from 0 to ``stop_time`` [s] and sample the outputs every
     ``output_interval`` [s] (default stop_time / 500), always including
     ``stop_time`` (a shorter last interval).
@@ -454,6 +467,13 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
     take the same steps and agree to round-off amplified by the step control
     (measured 5e-10 of the peak, tests/native/test_propagate.py).
 
+    ``convention`` at the deployment breakpoints, both engines (:class:`flexfmu.propagate.Propagator`):
+    "exact" (default; a velocity jump conserves the generalized momenta to round-off, a
+    solver run starting on a breakpoint sees the profiles' right limit, one ending on it the
+    left) or "simulate" (the earlier convention, to reproduce results made with it).  A sample
+    at a breakpoint is the state after its jump, its outputs with the right limit (the left at
+    ``stop_time``, where the state is the one before a jump there).
+
     ``progress(fraction)`` is called after every solver step; ``sink(t, y)``
     receives the samples in chunks as they are computed (at least every
     ``flush_every`` s of wall time, and at the end); ``should_stop()`` is polled
@@ -464,11 +484,12 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
     """
     if engine not in ("auto", "c", "python"):
         raise ValueError(f"engine must be 'auto', 'c' or 'python', got {engine!r}")
+    check_convention(convention)
     sched = _schedule(model, loads, inputs)
     if use_core(method, engine):
         return simulate_native(model, orbit, stop_time, output_interval=output_interval, rtol=rtol, atol=atol,
                                inputs=inputs, x0=x0, progress=progress, sink=sink, should_stop=should_stop,
-                               warn=warn, loads=sched.loads if sched is not None else ())
+                               warn=warn, loads=sched.loads if sched is not None else (), convention=convention)
     env = _reference_loads(model)       # [[environment]] / [[actuators]]: their Python reference
     stop_time, dt = check_times(stop_time, output_interval)
     solver_cls, rtol, notes = check_solver(method, rtol, atol)
@@ -494,15 +515,17 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
 
     env_u = [None]                       # the loads' inputs held on the segment (schedules switch at its ends)
 
-    def loaded(t, y, base: Inputs, u_env=None) -> Inputs:
+    def loaded(t, y, base: Inputs, u_env=None, lengths=None) -> Inputs:
         """``base`` plus the environment and actuator loads' torque and generalized forces at (t, y),
-        with the loads' inputs ``u_env`` (default: their schedules at t)."""
+        with the loads' inputs ``u_env`` (default: their schedules at t) and the deploying members'
+        ``lengths`` (default: the profile at t; the rhs passes the one-sided limit at a breakpoint)."""
         if env is None:
             return base
-        tau, Q = env.generalized_force(t, y, orbit, u_env)
+        tau, Q = env.generalized_force(t, y, orbit, u_env, lengths)
         return Inputs(np.asarray(base.torque, float) + tau, np.asarray(base.Q, float) + Q, base.wheel)
 
     aux = model.layout.aux
+    piece = PieceLengths(model, deployment_breakpoints(model, math.inf), convention)   # one-sided limits
 
     def rhs(t, y):
         counter[0] += 1
@@ -512,16 +535,18 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
             return nan
         _, thd, _, _, n2 = orbit_at(t)
         try:
-            xd = derivative(model, t, y, loaded(t, y, inputs_at(t), env_u[0]), thd, n2)[0]
+            lengths = piece.at(t)            # the one-sided limit on a breakpoint, for the loads too
+            xd = derivative(model, t, y, loaded(t, y, inputs_at(t), env_u[0], lengths), thd, n2, lengths)[0]
             if env is not None and aux.stop > aux.start:
-                xd[aux] = env.aux_derivative(t, y, orbit, env_u[0])
+                xd[aux] = env.aux_derivative(t, y, orbit, env_u[0], lengths)
             return xd
         except (np.linalg.LinAlgError, ZeroDivisionError, FloatingPointError) as e:
             rhs_failures.append(f"{type(e).__name__} at t = {t:.6g} s: {e}")
             return nan
 
     base_at = (lambda t: u) if sched is None else sched.inputs_at
-    sampler = _Sampler(t_out, model, orbit, lambda t, y: loaded(t, y, base_at(t)), sink, flush_every)
+    sampler = _Sampler(t_out, model, orbit, lambda t, y, lengths=None: loaded(t, y, base_at(t), None, lengths), sink,
+                       flush_every)
     breaks = list(sched.breaks(stop_time)) if sched is not None else []
     if env is not None:
         breaks += list(env.breaks(stop_time))
@@ -534,10 +559,10 @@ def simulate(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
             for a, b in zip(fine[:-1], fine[1:]):
                 last = b == fine[-1]
                 if a in jumps:
-                    eps = 1e-9 * max(1.0, abs(a))
-                    x = velocity_jump(model, a, x, lengths_at(model, a - eps), lengths_at(model, a + eps))
+                    x = velocity_jump(model, a, x, *jump_lengths(model, a, convention))
                 sampler.at_start(a, x)
                 seg[:] = a, b
+                piece.start(a, b)
                 if env is not None:
                     env_u[0] = env.inputs_at(a)
                 solver = solver_cls(rhs, a, x, b, rtol=rtol, atol=atol_v)
@@ -606,7 +631,7 @@ def simulate_native(model: SystemModel, orbit: KeplerOrbit, stop_time: float, *,
                     should_stop: Optional[Callable[[], bool]] = None,
                     warn: Optional[Callable[[str], None]] = None,
                     tumble_limit: Optional[float] = None, chunks: int = CHUNKS,
-                    restart: bool = True, convention: str = "simulate", loads=(), hook=None) -> SimulationResult:
+                    restart: bool = True, convention: str = "exact", loads=(), hook=None) -> SimulationResult:
     """:func:`simulate` (method DOP853) with the integration in C (:class:`flexfmu.propagate.Propagator`).
 
     Integrates from 0 to ``stop_time`` [s] in ``chunks`` C calls; samples every output on
@@ -761,6 +786,8 @@ def _schedule(model: SystemModel, loads, inputs: Optional[Inputs]):
     """The :class:`flexfmu.loads.Schedule` of ``loads`` over ``inputs``, None without loads."""
     if not loads:
         return None
+    from .loads import schedule  # lazy: the time-table loads, only when a run has some
+
     return schedule(model, loads, inputs)
 
 
@@ -786,7 +813,7 @@ def _reference_loads(model: SystemModel):
     sc = model.spacecraft
     if not (getattr(sc, "environment", ()) or getattr(sc, "actuators", ())):
         return None
-    from .loads import registry            # here: the loads' physics only when a spacecraft has loads
+    from .loads import registry  # lazy: the loads' physics, only for a craft with loads
 
     return registry.resolve(model)
 
@@ -798,25 +825,34 @@ class _Sampler:
     ``flush_every`` s of wall time."""
 
     def __init__(self, t_out, model, orbit, u, sink, flush_every):
-        # u: inputs(t, x) at a sample (time-varying loads, right-continuous: the sample at a
+        # u: inputs(t, x, lengths) at a sample (time-varying loads, right-continuous: the sample at a
         # break time is the state after it; environment loads depend on the state)
         self.t_out, self.model, self.orbit_at = t_out, model, orbit.state_scalar
+        self.bp_times = [tb for tb, _ in deployment_breakpoints(model, math.inf)]
         self.u = u
         self.sink, self.flush_every = sink, flush_every
         specs = output_specs(model)
         self.names, self.units = [s.name for s in specs], [s.unit for s in specs]
         self.k = 0                                  # next sample
-        self.pend_t, self.pend_x = [], []
+        self.pend_t, self.pend_x, self.pend_l = [], [], []     # pend_l: the lengths of each chunk (None: profile)
         self.out_t, self.out_y, self.out_x = [], [], []
         self.last_flush = _time.perf_counter()
 
+    def _limit(self, t: float, side: float):
+        """The profiles' one-sided limit at a deployment breakpoint within breakpoint_eps of t [s]
+        (``side`` +1 right, -1 left), None when t is on none (the profile at t)."""
+        tb = next((tb for tb in self.bp_times if abs(tb - t) <= breakpoint_eps(tb)), None)
+        return None if tb is None else lengths_one_sided(self.model, tb, side)
+
     def at_start(self, a: float, x: np.ndarray) -> None:
-        """Samples at a segment's start ``a``: its (post-jump) state."""
+        """Samples at a segment's start ``a``: its (post-jump) state, with the profiles' right
+        limit where ``a`` is a breakpoint."""
         j = self.k
         while j < self.t_out.size and self.t_out[j] <= a:
             j += 1
         if j > self.k:
             self.pend_t.append(self.t_out[self.k:j]); self.pend_x.append(np.tile(x, (j - self.k, 1)))
+            self.pend_l.append(self._limit(a, 1.0))
             self.k = j
 
     def after_step(self, solver, b: float, last: bool) -> None:
@@ -833,7 +869,12 @@ class _Sampler:
             if inner.any():
                 xs[inner] = solver.dense_output()(ts[inner]).T
             xs[~inner] = solver.y
-            self.pend_t.append(ts); self.pend_x.append(xs)
+            # the end of the run on a breakpoint: the state before its jump, with the left limit
+            limit = self._limit(t_new, -1.0) if not inner.all() else None
+            if limit is not None and inner.any():           # a chunk holds one kind of lengths
+                self.pend_t.append(ts[inner]); self.pend_x.append(xs[inner]); self.pend_l.append(None)
+                ts, xs = ts[~inner], xs[~inner]
+            self.pend_t.append(ts); self.pend_x.append(xs); self.pend_l.append(limit)
             self.k = j
         if self.pend_t and _time.perf_counter() - self.last_flush >= self.flush_every:
             self.emit()
@@ -842,12 +883,13 @@ class _Sampler:
         """Outputs of the pending samples, kept and handed to the sink."""
         if not self.pend_t:
             return
+        lens = [L for t, L in zip(self.pend_t, self.pend_l) for _ in range(t.size)]
         ts, xs = np.concatenate(self.pend_t), np.vstack(self.pend_x)
-        self.pend_t.clear(); self.pend_x.clear()
+        self.pend_t.clear(); self.pend_x.clear(); self.pend_l.clear()
         Y = np.empty((ts.size, len(self.names)))
-        for i, (ti, xi) in enumerate(zip(ts, xs)):
+        for i, (ti, xi, li) in enumerate(zip(ts, xs, lens)):
             _, thd, _, _, n2 = self.orbit_at(ti)
-            Y[i] = evaluate_outputs(self.model, ti, xi, self.u(ti, xi), thd, n2)
+            Y[i] = evaluate_outputs(self.model, ti, xi, self.u(ti, xi, li), thd, n2, li)
         self.out_t.append(ts); self.out_y.append(Y); self.out_x.append(xs)
         if self.sink is not None:
             self.sink(ts, Y)

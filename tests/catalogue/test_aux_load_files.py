@@ -1,11 +1,12 @@
 """Catalogue (issue 9): the keys of the loads' auxiliary states (issue 14): a thermal ``lag`` and
-its ``initial_curvature``, a thruster's ``delta_v``, and their refusal in FMU builds.
+its ``initial_curvature``, a thruster's ``delta_v``, and what FMU builds still refuse of them.
 
 Each case adds one table to a small description (hub Bc, beam B with a y mode), writes it to
 tmp_path and loads it.  Outcome classes: "a clear error naming file and key" (one ConfigError
 whose problems all carry the file, one problem at the key with the fragment), "legal" (loads,
-and the model's state gains the named states), and "refused in an FMU" (refuse_in_fmu: a
-ConfigError naming the file, the key and the load).
+and the model's state gains the named states), "refused in an FMU" (refuse_in_fmu as both FMU
+builders call it: a ConfigError naming the file, the key and the load; only a
+schedule ``on`` is left) and "legal in an FMU" (the auxiliary states are FMU states).
 """
 from __future__ import annotations
 
@@ -60,9 +61,14 @@ LEGAL = [
     ("no-delta-v", A, {**THR, "delta_v": False}, []),
 ]
 
+SCHEDULE = "the schedule of thruster 'thruster1' is applied by flexfmu simulate only"
 FMU = [
-    ("fmu-lag", E, {**TH, "lag": 30.0}, "environment[0].lag", "thermal 'thermal1' has auxiliary states"),
-    ("fmu-delta-v", A, {**THR, "delta_v": True}, "actuators[0].delta_v", "thruster 'thruster1' has auxiliary states"),
+    ("fmu-schedule", A, {**THR, "on": [[0.0, 10.0]]}, "actuators[0].on", SCHEDULE),
+    ("fmu-schedule-with-delta-v", A, {**THR, "delta_v": True, "on": [[0.0, 10.0]]}, "actuators[0].on", SCHEDULE),
+]
+FMU_LEGAL = [
+    ("fmu-lag", E, {**TH, "lag": 30.0}),
+    ("fmu-delta-v", A, {**THR, "delta_v": True}),
 ]
 
 
@@ -93,21 +99,33 @@ def test_legal_aux_keys_give_their_states(tmp_path, table, entry, states):
 
 
 @pytest.mark.parametrize("table,entry,key,fragment", [c[1:] for c in FMU], ids=[c[0] for c in FMU])
-def test_aux_states_are_refused_in_fmu_builds(tmp_path, table, entry, key, fragment):
+def test_schedules_are_refused_in_fmu_builds(tmp_path, table, entry, key, fragment):
+    """A schedule is all an FMU build refuses (its auxiliary states are FMU states): one problem."""
     p = _write(tmp_path, table, entry)
     sc = load_spacecraft(p)
     with pytest.raises(ConfigError) as err:
         refuse_in_fmu(sc, str(p))
     probs = err.value.problems
     assert len(probs) == 1 and probs[0].file == str(p) and probs[0].key == key, [str(q) for q in probs]
-    assert fragment in probs[0].message and "FMUs do not carry" in probs[0].message, probs[0].message
+    assert fragment in probs[0].message and "thruster1.{throttle}" in probs[0].message, probs[0].message
 
 
-def test_native_fmu_build_refuses_a_thermal_lag(tmp_path):
-    """The native FMU builder stops before compiling anything, naming the file and the key."""
+@pytest.mark.parametrize("table,entry", [c[1:] for c in FMU_LEGAL], ids=[c[0] for c in FMU_LEGAL])
+def test_aux_states_are_legal_in_fmu_builds(tmp_path, table, entry):
+    sc = load_spacecraft(_write(tmp_path, table, entry))
+    assert refuse_in_fmu(sc, "auxcat.toml") is None
+    assert build(sc).layout.n_aux == 3
+
+
+def test_native_fmu_build_takes_a_thermal_lag_and_refuses_a_schedule(tmp_path):
+    """The native FMU builder's source check: a lag passes, a schedule stops it before compiling
+    anything, naming the file and the key."""
     from flexfmu.fmi import native_build
 
     p = _write(tmp_path, E, {**TH, "lag": 30.0})
+    _, _, sc = native_build._source_text(p, None, None)
+    assert [a.name for a in build(sc).layout.aux_states] == ["thermal1.kappa_x", "thermal1.kappa_y", "thermal1.kappa_z"]
+    p = _write(tmp_path, A, {**THR, "delta_v": True, "on": [[0.0, 10.0]]})
     with pytest.raises(ConfigError) as err:
         native_build._source_text(p, None, None)
-    assert any(q.key == "environment[0].lag" and q.file == str(p) for q in err.value.problems)
+    assert [(q.key, q.file) for q in err.value.problems] == [("actuators[0].on", str(p))]

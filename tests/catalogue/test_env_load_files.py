@@ -48,7 +48,8 @@ BAD = [
     ("srp-in-actuators", A, SRP, "actuators[0].kind", "belongs in [[environment]]", 1),
     ("unknown-key", E, {**SRP, "albedo": 0.3}, "environment[0].albedo", "unknown key 'albedo'", 1),
     ("srp-unknown-member", E, {**SRP, "member": "Q"}, "environment[0].member", "member 'Q' does not exist", 1),
-    ("srp-deploying-member", E, {**SRP, "member": "D"}, "environment[0].member", "loads on a deploying member", 1),
+    ("thruster-deploying-member", A, {**THR, "member": "D"}, "actuators[0].member",
+     "a thruster on a deploying member is not supported", 1),        # srp/drag/thermal there: legal (issue 14)
     ("srp-beam-without-area", E, {**SRP, "member": "B"}, "environment[0].area", "a beam without width", 1),
     ("srp-hub-without-area", E, {**SRP, "member": "Bc"}, "environment[0].area", "is required on 'Bc'", 1),
     ("srp-reflectivity-over-one", E, {**SRP, "specular": 0.7, "diffuse": 0.5}, "environment[0].diffuse",

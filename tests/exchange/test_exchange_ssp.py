@@ -91,7 +91,8 @@ def test_export_refuses_bad_input_before_writing(tmp_path, fmu_dir):
 
     with pytest.raises(ConfigError, match=r"--out: .*an SSP file name ends with \.ssp"):
         export_ssp(X1, tmp_path / "x1.zip", fmu_dir=fmu_dir)
-    with pytest.raises(ConfigError, match=r"fmus\[0\] \(orbit\)\.parameters\.perid: orbit: 'perid' is no variable"):
+    with pytest.raises(ConfigError, match=r"fmus\[0\] \(orbit\)\.parameters\.perid: orbit \(orbit\.fmu\) has no "
+                       r"variable 'perid'; did you mean period\?"):
         export_ssp(X1, tmp_path / "x1.ssp", overrides=[("orbit.perid", "1")], fmu_dir=fmu_dir)
     assert list(tmp_path.iterdir()) == []
 

@@ -81,3 +81,14 @@ def test_panel_33m_equivalent_beam_free_free():
     f_torsion = math.sqrt(sec.GJ / sec.polar_inertia) / (2 * length)
     assert f[2] == pytest.approx(f_torsion, rel=1e-3)
     assert f.max() < chordwise_limit_hz(plate) / 3  # inside the validity range of the idealisation
+
+
+@pytest.mark.parametrize("count", [1, 3, 6])
+def test_a_small_count_on_a_free_body_gives_rigid_modes_only(count):
+    """Fewer modes asked for than the six rigid-body modes: all are rigid (the solver still finds
+    the gap to the first elastic mode), none is reported as a 0 Hz elastic mode."""
+    system = assemble(_space_frame())
+    result = modes(system.K, system.M, count)
+    assert result.rigid.size == count and result.n_rigid == count and result.n_elastic == 0
+    full = modes(system.K, system.M, 10)
+    assert result.omega.max() < 1e-5 * full.elastic_omega[0]

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -140,6 +141,31 @@ def test_fmu_carries_flexfmu_and_runs_without_it(fmus, tmp_path):
     lines = dict(line.split(" ", 1) for line in p.stdout.splitlines() if line.startswith(("FLEXFMU", "PITCH")))
     assert "/resources/flexfmu/" in lines["FLEXFMU"]
     assert abs(float(lines["PITCH"]) - 0.01) < 1e-4
+
+
+def test_controller_and_orbit_fmus_run_on_their_own_copy(fmus, tmp_path):
+    """The embedded set (flexfmu.fmi.build.EMBEDDED) holds what the controller slave imports
+    (flexfmu.fmi.controller_law, flexfmu.control) and the orbit slave: both run with flexfmu hidden."""
+    script = HIDE_FLEXFMU + textwrap.dedent(f"""
+        from fmpy import simulate_fmu
+        ctl = simulate_fmu({str(fmus["controller"])!r}, stop_time=2.0, step_size=1.0, output_interval=1.0,
+                           start_values={{"law": 1, "kp_x": 3.0, "pitch": 0.01}}, output=["torque_x"])
+        orb = simulate_fmu({str(fmus["orbit"])!r}, stop_time=2.0, step_size=1.0, output_interval=1.0,
+                           output=["theta"])
+        import json, sys
+        print("FLEXFMU", json.dumps(sorted({{m.__file__.split("/flexfmu/")[0] for n, m in sys.modules.items()
+                                             if n.startswith("flexfmu.") and getattr(m, "__file__", None)}})))
+        print("TORQUE", repr(float(ctl["torque_x"][-1])))
+        print("THETA", repr(float(orb["theta"][-1])))
+    """)
+    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    lines = dict(line.split(" ", 1) for line in p.stdout.splitlines()
+                 if line.startswith(("FLEXFMU", "TORQUE", "THETA")))
+    roots = json.loads(lines["FLEXFMU"])                # the folders the flexfmu modules came from
+    assert roots and all(r.endswith("/resources") for r in roots), roots
+    assert float(lines["TORQUE"]) == pytest.approx(-3.0 * 0.01, rel=1e-12)     # PD: -kp_x pitch (rates 0)
+    assert float(lines["THETA"]) == pytest.approx(2.0 * 2 * math.pi / 5400.0, rel=1e-12)
 
 
 def test_fmu_carries_the_compiled_core(fmus, tmp_path):

@@ -384,9 +384,13 @@ def test_a_fatal_python_exception_does_not_crash_the_host(fmus):
         def boom(self):
             raise ZeroDivisionError("planted")
 
+        original = cls.__dict__.get("exit_initialization_mode")     # None: inherited
         cls.exit_initialization_mode = boom
         print("EXIT", status(c.fmu.exitInitializationMode))
-        del cls.exit_initialization_mode
+        if original is None:
+            del cls.exit_initialization_mode
+        else:
+            cls.exit_initialization_mode = original                  # the later instances initialize
         print("STEP", status(c.fmu.doStep, 0.0, 1.0), status(c.fmu.getReal, [law]))
         c.fmu.freeInstance()
         u = Runner({str(fmus["orbit"])!r}, "unknown")

@@ -39,7 +39,7 @@ def _slave(tmp_path, name="sfu"):
 # ------------------------------------------------------------------ the parameter table
 def test_slave_registers_exactly_the_declared_parameters(tmp_path):
     s = _slave(tmp_path)
-    declared = parameters.spacecraft_parameters(s._model)
+    declared = parameters.spacecraft_parameters(s._sc.model)
     got = [(v["name"], v["type"], v["variability"], v["unit"], v["start"]) for v in s.variable_table()
            if v["causality"] == "parameter"]
     assert got == [(p.name, p.type, p.variability, p.unit, p.start) for p in declared]
@@ -50,14 +50,14 @@ def test_native_roles_come_from_the_table(tmp_path):
     s = _slave(tmp_path)
     slave_vars = sorted(s.variable_table(), key=lambda v: v["valueReference"])
     damped = native_build._damped_members(slave_vars)
-    roles = {r[0]: r[3:5] for r in native_build._param_roles(s._model, slave_vars, damped)}
-    d = [dm.name for dm in s._model.deploying].index("B2")
+    roles = {r[0]: r[3:5] for r in native_build._param_roles(s._sc.model, slave_vars, damped)}
+    d = [dm.name for dm in s._sc.model.deploying].index("B2")
     assert roles["B2.deploy_acceleration"] == ("FFM_PAR_DEPLOY_ACCEL", d)
     assert roles["roll_rate0"] == ("FFM_PAR_INITIAL", 4)
     assert roles["tumble_limit"] == ("FFM_PAR_TUMBLE", 0)
     # a parameter the table does not declare has no native role: refused, named
     with pytest.raises(native_build.NativeBuildError, match="'bogus' of the spacecraft slave"):
-        native_build._param_roles(s._model, slave_vars + [dict(slave_vars[-1], name="bogus", causality="parameter")],
+        native_build._param_roles(s._sc.model, slave_vars + [dict(slave_vars[-1], name="bogus", causality="parameter")],
                                   damped)
 
 
@@ -176,6 +176,6 @@ def test_python_and_c_slaves_step_the_same_way(tmp_path):
             assert s.do_step(t, 2.0)
             t += 2.0
         out[engine] = s._x.copy()
-        assert type(s._propagator()).__name__ == ("Propagator" if engine == "c" else "PythonPropagator")
+        assert type(s._sc.propagator(s._u, s._p)).__name__ == ("Propagator" if engine == "c" else "PythonPropagator")
     if len(out) == 2:
         assert np.max(np.abs(out["c"] - out["python"])) < 1e-7

@@ -12,10 +12,10 @@ from fmpy import simulate_fmu
 from native_fmu_helpers import OK, at_times, peak_error, reference, short_deploy_overrides, short_deploy_values
 
 from flexfmu.config import load_spacecraft
-from flexfmu.dynamics.eom import lengths_at
 from flexfmu.dynamics.invariants import velocity_jump
 from flexfmu.dynamics.linear import EulerForm, linearize
 from flexfmu.dynamics.structure import build
+from flexfmu.propagate import jump_lengths
 
 REL = 1e-8
 
@@ -70,8 +70,8 @@ def test_a_time_event_applies_the_momentum_conserving_velocity_jump(make):
     assert info.nextEventTimeDefined and info.nextEventTime == 12.0         # ... and stops
     y = i.states()
     model = build(load_spacecraft("sfu", overrides={**short_deploy_overrides(), "B1.tip_z": 0.01}))
-    eps = 1e-9 * 2.0
-    expected = velocity_jump(model, 2.0, x, lengths_at(model, 2.0 - eps), lengths_at(model, 2.0 + eps))
+    # the FMU's breakpoint convention, "exact": l(tb) with the one-sided rates (flexfmu.propagate)
+    expected = velocity_jump(model, 2.0, x, *jump_lengths(model, 2.0, "exact"))
     assert np.all(y[:4] == x[:4])                                            # attitude unchanged
     assert np.max(np.abs(y - expected)) <= 1e-12 * np.max(np.abs(expected[4:]))
     jump = np.max(np.abs(expected - x))

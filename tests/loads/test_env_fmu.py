@@ -530,7 +530,7 @@ def test_pythonfmu_slave_applies_time_tables_on_both_engines(tmp_path, monkeypat
     s.setup_experiment(0.0)
     s.exit_initialization_mode()
     assert s._init_error == ""
-    k = [sp.name for sp in s._specs].index("H_x")
+    k = [sp.name for sp in s._sc.specs].index("H_x")
     H0, t, got = s._output(k), 0.0, []
     while t < 4.0 - 1e-9:
         assert s.do_step(t, 0.7)

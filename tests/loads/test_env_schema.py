@@ -39,13 +39,16 @@ CASES = {
                 {**{k: (dict(curvature=None, **TUBE), v) for k, v in dict(
                     absorptivity=0.6, radius=0.02, thickness=2e-4, conductivity=30.0, emissivity=0.2, temperature=310.0,
                     expansion=2e-6, solar_flux=1300.0).items()},
-                 "initial_curvature": (dict(lag=10.0), (1e-5, 0.0, 0.0))}),
+                 "initial_curvature": (dict(lag=10.0), (1e-5, 0.0, 0.0)),
+                 # the lag from the wall's capacity (eq. H1): a change of either changes tau
+                 "density": (dict(curvature=None, **TUBE, density=7800.0, specific_heat=500.0), 2700.0),
+                 "specific_heat": (dict(curvature=None, **TUBE, density=7800.0, specific_heat=500.0), 900.0)}),
     "thruster": ("actuators", dict(thrust=1.0, position=(0.0, 1.0, 0.0), direction=(0.0, 0.0, 1.0)),
                  dict(thrust=2.0, name="j", member="B1", position=(0.0, 0.5, 0.0), direction=(0.0, 1.0, 0.0),
                       throttle=0.5, on=((1.0, 2.0),), delta_v=True), {}),
     "cmg": ("actuators", dict(rotor_inertia=0.1, speed=100.0, rate=0.1),
             dict(rotor_inertia=0.2, speed=200.0, name="g", gimbal_axis=(0.0, 1.0, 0.0), spin_axis=(0.0, 1.0, 0.0),
-                 gimbal_angle=0.3, rate=0.2, on=((1.0, 2.0),)), {"member": None}),
+                 gimbal_angle=0.3, rate=0.2, on=((1.0, 2.0),), gimbal="state"), {"member": None}),
 }
 
 

@@ -209,8 +209,8 @@ def test_velocity_jump_in_c_is_invariants_velocity_jump(convention):
 
 def test_exact_convention_samples_at_a_start_see_the_moving_material():
     """Exact convention: the sample at a constant-velocity start (after its jump) takes the
-    profile's right limit, so its kinetic energy is the limit of the later samples' (the
-    "simulate" convention, as simulate.py, evaluates it with l_dot = 0 there)."""
+    profile's right limit, so its kinetic energy is the limit of the later samples' (so do the
+    "simulate" convention's samples since the breakpoint-sample fix; its jump differs)."""
     model = build(free_deployer(Profile(3.0, 9.0, 100.0, 10.0)))
     prop = Propagator(model, convention="exact")
     x0 = prop.jump(0.0, spinning(model))

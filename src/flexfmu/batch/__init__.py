@@ -9,13 +9,18 @@ returns a pandas DataFrame of its members::
     df = flexfmu.batch("scenarios/batches/b1-deploy-retrieve.toml", out="out/b1-sweep", workers=2)
     print(df[["sc.B1.deploy_duration", "pitch_peak", "verdict"]])
 
-Importing it is light: the table libraries (pandas, pyarrow), matplotlib and Dask
-are imported when a batch runs.
+Importing it loads none of the table libraries (pandas, pyarrow), matplotlib or Dask:
+they are imported when a batch runs (tests/test_import_graph.py holds this).
 """
 from __future__ import annotations
 
 import sys
+import tempfile
 import types
+
+from ..cosim.run import default_fmu_dir
+from .runner import run_batch
+from .spec import BatchSpec, batch_from_dict, load_batch
 
 
 def run(source, out=None, *, workers=None, dask=None, force=False, fmus=None, plots=None, progress=False):
@@ -35,12 +40,6 @@ def run(source, out=None, *, workers=None, dask=None, force=False, fmus=None, pl
 
     Raises ConfigError (bad input, before any member runs) and KeyboardInterrupt
     after a Ctrl-C (the members so far and the table are written to ``out``)."""
-    import tempfile
-
-    from ..cosim.run import default_fmu_dir
-    from .runner import run_batch
-    from .spec import BatchSpec, batch_from_dict, load_batch
-
     if isinstance(source, BatchSpec):
         spec = source
     elif isinstance(source, dict):
@@ -64,8 +63,6 @@ def run(source, out=None, *, workers=None, dask=None, force=False, fmus=None, pl
 
 def load(path):
     """Read and validate a batch file (a BatchSpec; ``.members()`` lists the members)."""
-    from .spec import load_batch
-
     return load_batch(path)
 
 

@@ -15,16 +15,24 @@ table of a batch interrupted before the member ran.
 from __future__ import annotations
 
 import csv
+import glob
 import json
 import math
 import os
+import shutil
+import tempfile
 import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
+
+from ..cosim.run import run_in_folder
+from ..outdir import prepare_output, replacing
 from ..problems import ConfigError
+from .metrics import member_metrics
 
 RECORD = "member.json"
 FINAL = ("completed", "tumbled", "stopped", "failed", "invalid")     # a resumed batch does not rerun these
@@ -47,8 +55,6 @@ class MemberTask:
 
 
 def base_record(member, metrics, metrics_key: str, batch: str) -> dict:
-    from .metrics import member_metrics
-
     return {"batch": batch, "id": member.id, "index": member.index,
             "parameters": [[n, v] for n, v in member.parameters], "verdict": "pending", "message": "",
             "time_reached": None, "wall_time_s": None, "metrics": member_metrics(metrics, None),
@@ -70,8 +76,6 @@ _PREFIX = "flexfmu_batch_fmu_"
 
 
 def _unzip_dirs(task: MemberTask) -> dict:
-    import tempfile
-
     from fmpy import extract
 
     out = {}
@@ -90,10 +94,6 @@ def _unzip_dirs(task: MemberTask) -> dict:
 
 def remove_extractions_of(pid: int) -> None:
     """Remove what a worker process that died (SIGKILL, a segfault) had extracted."""
-    import glob
-    import shutil
-    import tempfile
-
     for d in glob.glob(os.path.join(tempfile.gettempdir(), f"{_PREFIX}{pid}_*")):
         shutil.rmtree(d, ignore_errors=True)
 
@@ -101,8 +101,6 @@ def remove_extractions_of(pid: int) -> None:
 def release_extractions() -> None:
     """Remove the worker's extracted FMUs (a local pool worker on its way out, a Dask
     worker's teardown)."""
-    import shutil
-
     with _EXTRACTED_LOCK:
         dirs = list(_EXTRACTED.values())
         _EXTRACTED.clear()
@@ -124,10 +122,6 @@ def run_member(task: MemberTask, unzip_dirs: Optional[dict] = None) -> dict:
     member.json).  Never raises for the member's own trouble: bad input is
     ``invalid``, an FMU error ``failed``, anything unexpected ``crashed``.
     ``unzip_dirs``: instance -> a folder where its FMU is already extracted."""
-    from ..cosim.run import run_in_folder
-    from ..outdir import prepare_output
-    from .metrics import member_metrics
-
     t0 = time.perf_counter()
     rec = base_record(task.member, task.metrics, task.metrics_key, task.batch)
     try:
@@ -157,8 +151,6 @@ def run_member(task: MemberTask, unzip_dirs: Optional[dict] = None) -> dict:
 def record_invalid(member, message: str, folder: Path, metrics, metrics_key: str, batch: str) -> dict:
     """The record of a member refused before it could be given to a worker (its overrides
     do not apply, its variant FMU cannot be built), written to its folder."""
-    from ..outdir import prepare_output
-
     rec = base_record(member, metrics, metrics_key, batch)
     rec.update(verdict="invalid", message=message, wall_time_s=0.0)
     with prepare_output(folder, kind="run", overwrite=True,
@@ -195,8 +187,6 @@ def is_complete(folder: Path, rec: Optional[dict], member_id: str) -> bool:
 
 def read_results(path: Path):
     """results.csv as a structured array (``time`` then ``instance.variable`` fields)."""
-    import numpy as np
-
     with open(path, newline="") as f:
         reader = csv.reader(f)
         names = next(reader)
@@ -212,8 +202,6 @@ def read_results(path: Path):
 def refresh_metrics(folder: Path, rec: dict, metrics, metrics_key: str) -> dict:
     """A complete member's record with its metrics recomputed from results.csv when the
     metric definitions changed since it ran (no rerun needed)."""
-    from .metrics import member_metrics
-
     if rec.get("metrics_key") == metrics_key:
         return rec
     data = None
@@ -229,9 +217,8 @@ def refresh_metrics(folder: Path, rec: dict, metrics, metrics_key: str) -> dict:
 
 def write_json(path: Path, data: dict) -> None:
     """Atomically: a reader (a resumed batch) never sees half a record."""
-    tmp = Path(path).with_name(Path(path).name + ".tmp")
-    tmp.write_text(json.dumps(plain(data), indent=2, allow_nan=False) + "\n")
-    os.replace(tmp, path)
+    with replacing(path) as tmp:
+        tmp.write_text(json.dumps(plain(data), indent=2, allow_nan=False) + "\n")
 
 
 def plain(v):

@@ -12,9 +12,14 @@ from __future__ import annotations
 
 import json
 import math
-import os
+from collections import Counter
 from pathlib import Path
 
+import numpy as np
+
+from ..config.schema import is_real
+from ..outdir import replacing
+from ..plots import style
 from .member import plain
 from .metrics import columns as metric_columns
 
@@ -61,7 +66,7 @@ def build_table(spec, members, records: dict):
 def _kind(v) -> str:
     if isinstance(v, bool):
         return "bool"
-    if isinstance(v, (int, float)):
+    if is_real(v):
         return "number"
     return type(v).__name__
 
@@ -79,12 +84,10 @@ def write_table(df, out: Path, summary: dict) -> list[str]:
     meta = dict(table.schema.metadata or {})
     meta[b"flexfmu.batch"] = json.dumps(plain(summary)).encode()
     table = table.replace_schema_metadata(meta)
-    tmp = out / "batch.parquet.tmp"
-    pq.write_table(table, tmp)
-    os.replace(tmp, out / "batch.parquet")
-    tmp = out / "batch.csv.tmp"
-    df.to_csv(tmp, index=False)
-    os.replace(tmp, out / "batch.csv")
+    with replacing(out / "batch.parquet") as tmp:
+        pq.write_table(table, tmp)
+    with replacing(out / "batch.csv") as tmp:
+        df.to_csv(tmp, index=False)
     return ["batch.parquet", "batch.csv"]
 
 
@@ -92,7 +95,7 @@ def write_table(df, out: Path, summary: dict) -> list[str]:
 # plots
 
 def _numeric(values) -> bool:
-    return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values if v is not None)
+    return all(is_real(v) for v in values if v is not None)
 
 
 def write_plots(spec, df, folder: Path) -> list[str]:
@@ -101,8 +104,6 @@ def write_plots(spec, df, folder: Path) -> list[str]:
     categories; a metric's limit as a dashed line); ``plots/<metric>-hist.png`` for a batch
     with random parameters.
     Returns the paths written (relative to the batch folder)."""
-    from ..plots.style import new_figure, save
-
     folder.mkdir(exist_ok=True)
     for old in folder.glob("*.png"):           # only this run's plots stay
         old.unlink()
@@ -113,7 +114,7 @@ def write_plots(spec, df, folder: Path) -> list[str]:
         if params and not all(math.isnan(v) for v in y):
             ncols = min(3, len(params))
             nrows = -(-len(params) // ncols)
-            fig = new_figure(4.2 * ncols + 1.2, 3.4 * nrows + 0.4)
+            fig = style.new_figure(4.2 * ncols + 1.2, 3.4 * nrows + 0.4)
             axes = fig.subplots(nrows, ncols, squeeze=False)
             for ax in axes.flat[len(params):]:
                 ax.set_visible(False)
@@ -128,11 +129,11 @@ def write_plots(spec, df, folder: Path) -> list[str]:
                 ax.grid(alpha=0.3)
             _legend(fig, df)
             _title(fig, f"{spec.name}: {m.name}", df)
-            save(fig, folder, f"{m.name}.png", dpi=90)
+            style.save(fig, folder, f"{m.name}.png", dpi=90)
             written.append(f"plots/{m.name}.png")
         finite = y[~(y != y)]
         if spec.random is not None and finite.size:
-            fig = new_figure(5, 3.6)
+            fig = style.new_figure(5, 3.6)
             ax = fig.subplots()
             ax.hist(finite, bins=max(5, min(40, int(math.sqrt(finite.size)) + 1)), color="tab:blue", alpha=0.8)
             title = f"{spec.name}: {finite.size} of {len(y)} members"
@@ -146,7 +147,7 @@ def write_plots(spec, df, folder: Path) -> list[str]:
             ax.set_title(title, fontsize=9)
             ax.grid(alpha=0.3)
             _title(fig, f"{spec.name}: {m.name}", df)
-            save(fig, folder, f"{m.name}-hist.png", dpi=90)
+            style.save(fig, folder, f"{m.name}-hist.png", dpi=90)
             written.append(f"plots/{m.name}-hist.png")
     return written
 
@@ -162,8 +163,6 @@ def _few_ticks(ax) -> None:
 def _near(value: float, y) -> bool:
     """Whether ``value`` lies within the finite values' range widened by half of it (a
     line drawn there leaves the data readable)."""
-    import numpy as np
-
     f = np.asarray(y, dtype=float)
     f = f[np.isfinite(f)]
     if not f.size:
@@ -202,8 +201,6 @@ def _title(fig, text: str, df) -> None:
     verdicts = list(df["verdict"])
     bad = [v for v in verdicts if v != "completed"]
     if bad:
-        from collections import Counter
-
         counts = ", ".join(f"{n} {v}" for v, n in sorted(Counter(bad).items()))
         text += f" \u2014 {len(bad)} of {len(verdicts)} members not completed ({counts})"
     fig.suptitle(text, fontsize=10, color="tab:red" if bad else "black")

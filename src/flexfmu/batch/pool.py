@@ -17,6 +17,7 @@ interrupted on its own.
 """
 from __future__ import annotations
 
+import importlib
 import multiprocessing
 import os
 import signal
@@ -28,7 +29,8 @@ from collections import deque
 from multiprocessing.connection import wait as _wait_any
 from typing import Callable, Optional
 
-from .member import MemberTask, crashed_record, remove_extractions_of
+from .member import (MemberTask, crashed_record, release_extractions, remove_extractions_of, run_member,
+                     run_member_reusing_extractions)
 
 
 # What a member's run imports (the master, fmpy, the FMU slaves' flexfmu code): imported once
@@ -41,8 +43,6 @@ WARM_MODULES = ("flexfmu.batch.member", "flexfmu.batch.metrics", "flexfmu.cosim.
 
 
 def _preload() -> list[str]:
-    import importlib
-
     done = []
     for m in WARM_MODULES:
         try:
@@ -64,8 +64,6 @@ def _start_method() -> str:
 
 def _serve(conn, fn) -> None:
     """A worker's loop: a task in, its record out, until None or the pipe closes."""
-    from .member import release_extractions
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         _loop(conn, fn)
@@ -264,8 +262,6 @@ class DaskPool:
     def _check_workers(self) -> None:
         """A cluster whose workers are all gone (or never came up) would leave the batch
         waiting forever: after NO_WORKER_LIMIT s without a worker, fail with a message."""
-        import time
-
         n = len(self._client.scheduler_info().get("workers", {}))
         if n:
             self._no_worker_since = None
@@ -325,8 +321,6 @@ class DaskPool:
 def _with_release_plugin(client, fn):
     """The member function for Dask: extracting each FMU once per worker thread when a
     worker plugin can remove the extractions at the worker's teardown, else ``fn``."""
-    from .member import run_member, run_member_reusing_extractions
-
     if fn is not run_member:
         return fn
     try:
@@ -338,7 +332,7 @@ def _with_release_plugin(client, fn):
         name = "flexfmu-release-extractions"
 
         def teardown(self, worker):
-            from flexfmu.batch.member import release_extractions
+            from flexfmu.batch.member import release_extractions  # lazy: runs in the Dask worker (plugin pickled by value)
 
             release_extractions()
 

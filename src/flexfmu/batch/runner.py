@@ -20,8 +20,8 @@ stopped, failed, invalid) and whose files are all there are not run again;
 """
 from __future__ import annotations
 
-import errno
 import fcntl
+import importlib
 import os
 import shlex
 import signal
@@ -34,9 +34,16 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Optional
 
+from ..cosim.run import controlled_spacecraft, resolve_entry, scenario_fmus, start_value_problem
+from ..cosim.scenario import with_overrides
+from ..fmi.fmufile import read_description
+from ..outdir import OutputError, lock_exclusively
 from ..problems import ConfigError, Problem
 from .member import FAILED, VERDICTS, MemberTask, is_complete, problems_text, read_record, record_invalid, \
-    refresh_metrics, run_member, write_json
+    refresh_metrics, run_member, run_member_reusing_extractions, write_json
+from .outputs import build_table, write_plots, write_table
+from .pool import DaskPool, LocalPool
+from .progress import BatchProgress
 from .spec import BatchSpec, _q
 
 LOCK = ".flexfmu-batch.lock"
@@ -94,8 +101,6 @@ class BatchFolder:
     """The batch folder, created and locked; see the module doc."""
 
     def __init__(self, path: Path):
-        from ..outdir import OutputError
-
         self.path = Path(path)
         self._fd = None
         if self.path.exists() and not self.path.is_dir():
@@ -106,19 +111,11 @@ class BatchFolder:
             fd = os.open(self.path / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as e:
             raise OutputError(self.path, f"cannot create it or write in it: {e.strerror or e}") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as e:
-            os.close(fd)
-            if e.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                raise OutputError(self.path, "another flexfmu batch is writing into it (lock held); wait for it "
-                                             "or choose another --out") from None
-            raise OutputError(self.path, f"cannot lock it: {e.strerror or e}") from None
+        lock_exclusively(fd, self.path, "another flexfmu batch is writing into it (lock held); wait for it or "
+                                        "choose another --out", "cannot lock it")
         self._fd = fd
 
     def _refuse_foreign(self) -> None:
-        from ..outdir import OutputError
-
         if not self.path.is_dir():
             return
         foreign = sorted(n for n in os.listdir(self.path)
@@ -142,8 +139,6 @@ class BatchFolder:
 # checks that need the FMUs (before any member runs)
 
 def _variables(path: Path) -> dict:
-    from ..fmi.fmufile import read_description
-
     md = read_description(str(path), need_co_simulation=False)
     return {v.name: v.causality for v in md.modelVariables}
 
@@ -152,34 +147,21 @@ def build_and_check(spec: BatchSpec, fmu_dir: Path) -> dict:
     """Build the base scenario's FMUs (once, before the members) and check every
     varied FMU parameter name and metric variable against them; the FMU paths by
     instance.  ConfigError naming the batch file and key."""
-    import difflib
-
-    from ..cosim.run import resolve_entry
-
     sc = spec.scenario
-    paths, problems = {}, []
-    for i, f in enumerate(sc.fmus):
-        try:
-            paths[f.name] = resolve_entry(sc, i, fmu_dir)     # a controller: for the spacecraft it measures
-        except ConfigError as e:
-            problems += [Problem(f"scenario (fmus[{i}] ({f.name}))", p.message, sc.file) for p in e.problems]
-    if problems:
-        raise ConfigError(problems)
+    try:
+        paths = scenario_fmus(sc, fmu_dir)              # a controller: for the spacecraft it measures
+    except ConfigError as e:                            # the base scenario's FMUs, so named in the batch's report
+        raise ConfigError([Problem(f"scenario ({p.key})", p.message, p.file) for p in e.problems]) from None
+    problems = []
     variables = {name: _variables(p) for name, p in paths.items()}
     for block, names in spec.blocks():
         for n in names:
             inst, _, var = n.partition(".")
             if inst not in variables or var.startswith("overrides.") or var == "overrides":
                 continue                       # experiment.*, record.*, description overrides
-            known = variables[inst]
-            if var not in known:
-                near = difflib.get_close_matches(var, list(known), n=3)
-                problems.append(Problem(f"parameters.{block}.{_q(n)}", f"{inst} ({paths[inst].name}) has no variable "
-                                        f"{var!r}" + (f"; did you mean {', '.join(near)}?" if near else ""),
-                                        spec.file))
-            elif known[var] not in ("parameter", "input", "calculatedParameter"):
-                problems.append(Problem(f"parameters.{block}.{_q(n)}", f"{var!r} is an {known[var]}; only "
-                                        "parameters and inputs take start values", spec.file))
+            why = start_value_problem(inst, paths[inst].name, var, variables[inst])
+            if why:
+                problems.append(Problem(f"parameters.{block}.{_q(n)}", why, spec.file))
     for m in spec.metrics:
         inst, _, var = m.variable.partition(".")
         if not sc.record and inst in variables and variables[inst].get(var) != "output":
@@ -200,15 +182,9 @@ def run_batch(spec: BatchSpec, out, *, workers: Optional[int] = None, dask: Opti
     cores available) or, with ``dask`` ("local" or a scheduler address), on Dask;
     ``force`` reruns complete members; ``progress`` a stream for the progress (None:
     stderr; False: none).  Bad input raises ConfigError before any member runs."""
-    from ..cosim.scenario import with_overrides
-    from .outputs import build_table
-    from .progress import BatchProgress
-
     _require_table_libraries()
     if dask:
         try:
-            import importlib
-
             importlib.import_module("distributed")        # checked before any work
         except ImportError:
             raise RuntimeError("--dask needs dask.distributed: pip install 'flexfmu[dask]'") from None
@@ -279,8 +255,6 @@ def _member_fmus(sc, base, base_paths: dict, fmu_dir: Path, built: dict) -> dict
     member starts.  Members never build or check FMUs themselves, so a batch runs on
     one set of FMU files even while flexfmu's sources change.  ConfigError for a
     member whose overrides the spacecraft refuses."""
-    from ..cosim.run import controlled_spacecraft, resolve_entry
-
     paths = {}
     for i, f in enumerate(sc.fmus):
         b = base.fmus[i] if i < len(base.fmus) else None
@@ -305,12 +279,7 @@ def _member_fmus(sc, base, base_paths: dict, fmu_dir: Path, built: dict) -> dict
 def _pool(workers: Optional[int], dask: Optional[str], n_tasks: int):
     n = workers or default_workers()
     if dask:
-        from .pool import DaskPool
-
         return DaskPool(dask, min(n, n_tasks) if dask == "local" else n, run_member)
-    from .member import run_member_reusing_extractions
-    from .pool import LocalPool
-
     return LocalPool(min(n, n_tasks), run_member_reusing_extractions)
 
 
@@ -399,7 +368,7 @@ def _summary_head(spec: BatchSpec, members, command: Optional[str], started: str
 
 def _version() -> str:
     try:
-        from importlib.metadata import version
+        from importlib.metadata import version  # lazy: ~15 ms to import, for the summary's one version field
 
         return version("flexfmu")
     except Exception:  # noqa: BLE001 - not installed as a distribution
@@ -424,8 +393,6 @@ def _summary_tail(summary: dict, spec, df, records: dict, skipped: int, executor
 
 
 def _write_outputs(spec, df, path: Path, summary: dict, plots: bool) -> list[str]:
-    from .outputs import write_plots, write_table
-
     files = write_table(df, path, summary)
     summary["plots"] = []
     if plots:

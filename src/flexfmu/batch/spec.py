@@ -20,12 +20,15 @@ import hashlib
 import itertools
 import json
 import math
+import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
+
 from ..config.schema import (BadValue, Collector, ConfigError, Problem, Table, choice, did_you_mean, dotted, integer,
-                             number, read_toml, string, table_keys)
+                             is_real, number, read_toml, string, table_keys)
 from ..cosim.scenario import Scenario, apply_overrides, load_scenario, scenario_to_dict, with_overrides
 
 METHODS = ("random", "lhs")
@@ -54,8 +57,6 @@ class Distribution:
     def ppf(self, u):
         """Values at the probabilities ``u`` (an array in [0, 1)): the inverse CDF, so
         plain random sampling and the Latin hypercube share one transform."""
-        import numpy as np
-
         a = dict(self.args)
         u = np.asarray(u, dtype=float)
         if self.kind == "uniform":
@@ -86,8 +87,6 @@ class RandomSpec:
 
     def samples(self) -> list[tuple]:
         """``count`` rows of Python values, in the order of ``distributions``."""
-        import numpy as np
-
         d = len(self.distributions)
         if self.method == "lhs":
             from scipy.stats import qmc
@@ -270,12 +269,10 @@ def _q(name: str) -> str:
     return f'"{name}"' if "." in name else name
 
 
-def _is_num(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def _finite(v) -> bool:
-    return _is_num(v) and math.isfinite(v)
+def _python_number(v):
+    """A real (checked by ``is_real``) as a Python int or float: a member's value goes into
+    the scenario, which takes Python numbers only (no numpy scalar or Fraction)."""
+    return int(v) if isinstance(v, numbers.Integral) else float(v)
 
 
 def load_batch(path) -> BatchSpec:
@@ -403,10 +400,10 @@ def _values(pr: Collector, key: str, v) -> list:
         if isinstance(x, (dict, list)):
             pr.add(f"{key}[{i}]", f"must be a single boolean, number or string, got {x!r}")
             return []
-        if isinstance(x, float) and not math.isfinite(x):
+        if is_real(x) and not is_real(x, finite=True):
             pr.add(f"{key}[{i}]", f"must be finite, got {x!r}")
             return []
-    return list(v)
+    return [_python_number(x) if is_real(x) else x for x in v]
 
 
 def _range(pr: Collector, key: str, r: dict) -> list:
@@ -417,7 +414,7 @@ def _range(pr: Collector, key: str, r: dict) -> list:
         if k not in r:
             pr.add(f"{key}.{k}", "is required in a range")
             ok = False
-        elif not _finite(r[k]):
+        elif not is_real(r[k], finite=True):
             pr.add(f"{key}.{k}", f"must be a finite number, got {r[k]!r}")
             ok = False
     if ("step" in r) == ("num" in r):
@@ -425,7 +422,7 @@ def _range(pr: Collector, key: str, r: dict) -> list:
         return []
     if not ok:
         return []
-    start, stop = r["start"], r["stop"]
+    start, stop = _python_number(r["start"]), _python_number(r["stop"])
     if "num" in r:
         num = r["num"]
         if isinstance(num, bool) or not isinstance(num, int) or num < 1:
@@ -438,13 +435,15 @@ def _range(pr: Collector, key: str, r: dict) -> list:
             return [start]
         return [float(start + (stop - start) * k / (num - 1)) for k in range(num)]
     step = r["step"]
-    if not _finite(step) or step == 0:
+    if not is_real(step, finite=True) or step == 0:
         pr.add(f"{key}.step", f"must be a finite non-zero number, got {step!r}")
         return []
+    step = _python_number(step)
     if (stop - start) * step < 0:
         pr.add(f"{key}.step", f"= {step!r} goes away from stop = {stop!r} (start = {start!r}): no values")
         return []
-    n = math.floor((stop - start) / step + 1e-9)
+    steps = (stop - start) / step
+    n = math.floor(steps + 1e-9) if math.isfinite(steps) else math.inf    # inf: the span overflows a float
     if n + 1 > MAX_MEMBERS:
         pr.add(f"{key}.step", f"= {step!r} gives {n + 1} values; at most {MAX_MEMBERS}")
         return []
@@ -517,7 +516,7 @@ def _distribution(pr: Collector, key: str, v) -> Optional[Distribution]:
         values = _values(pr, f"{key}.values", v["values"])
         return Distribution(kind, (("values", tuple(values)),)) if values else None
     for k in required:
-        if not _finite(v[k]):
+        if not is_real(v[k], finite=True):
             pr.add(f"{key}.{k}", f"must be a finite number, got {v[k]!r}")
     if len(pr) > n0:
         return None

@@ -13,29 +13,57 @@ failed (partial results written), 2 bad input, 130 interrupted (Ctrl-C; partial
 results written), 141 the reader of stdout went away (``... | head``).
 
 One module per command family registers its subcommands (``register(sub)``) and holds
-their ``cmd_*`` functions; nothing in flexfmu imports this package.
+their ``cmd_*`` functions; nothing in flexfmu imports this package.  A run imports the
+module of its command only (``COMMAND_MODULES``): ``flexfmu simulate`` does not load the
+FMU builders, the master, the batch runner or the SSP reader (~70 ms of its start-up);
+``flexfmu --help``, no command or an unknown one build the whole parser.
 """
 from __future__ import annotations
 
 import argparse
+import atexit
+import gc
+import importlib
 import os
 import re
 import sys
 
-from ..outdir import OutputError
-from ..problems import ConfigError
-from ..simulate import is_interrupt
-from . import batch, describe, fmus, linearize, modes, plot, run, simulate, ssp
+# One BLAS thread unless the user chose otherwise, set before numpy is first imported (through
+# flexfmu.simulate below): flexfmu's matrices have tens of rows, so BLAS threads never pay, and
+# OpenBLAS starts one per core at numpy's import, each spinning ~0.1 s: every command paid
+# ~0.1 s of CPU per extra core, and ~40 ms of wall on a busy 2-core machine.
+BLAS_THREADS = "OPENBLAS_NUM_THREADS"
+os.environ.setdefault(BLAS_THREADS, "1")
 
-#: the command modules in the order of ``flexfmu --help``
-COMMANDS = (simulate, describe, linearize, run, modes, fmus, batch, plot, ssp)
+from ..outdir import OutputError  # noqa: E402 - after the BLAS setting
+from ..problems import ConfigError, FEMError  # noqa: E402
+from ..simulate import is_interrupt  # noqa: E402
+
+#: the command modules (flexfmu.cli.<name>) in the order of ``flexfmu --help``
+COMMANDS = ("simulate", "describe", "linearize", "run", "modes", "fmus", "batch", "plot", "ssp")
+#: each subcommand's module, which registers it (tests/test_startup_imports.py holds this equal
+#: to what the modules register)
+COMMAND_MODULES = {"simulate": "simulate", "describe": "describe", "linearize": "linearize", "run": "run",
+                   "modes": "modes", "build": "fmus", "inspect": "fmus", "validate": "fmus", "fmu-env": "fmus",
+                   "batch": "batch", "plot": "plot", "ssp": "ssp"}
 
 
-def make_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="flexfmu", description="Flexible orbiting spacecraft dynamics and FMUs")
-    sub = ap.add_subparsers(dest="command", required=True)
-    for module in COMMANDS:
-        module.register(sub)
+def command_module(name: str):
+    """The module flexfmu.cli.<name> (one of COMMANDS), imported on first use."""
+    return importlib.import_module(f"{__name__}.{name}")   # lazy: a run loads its own command's module only
+
+
+def make_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command, or of ``command`` alone (a known subcommand name: the
+    parser a run of it needs, with no other command's module imported)."""
+    # every command in the usage line, also when one command's parser alone is built
+    usage = "%(prog)s [-h] {" + ",".join(COMMAND_MODULES) + "} ..."
+    ap = argparse.ArgumentParser(prog="flexfmu", usage=usage,
+                                 description="Flexible orbiting spacecraft dynamics and FMUs")
+    sub = ap.add_subparsers(dest="command", required=True, prog="flexfmu")
+    names = (COMMAND_MODULES[command],) if command in COMMAND_MODULES else COMMANDS
+    for name in names:
+        command_module(name).register(sub)
     return ap
 
 
@@ -79,7 +107,8 @@ def _bad_input(e: Exception, argv: list) -> str:
     """The message of bad input ``e``; a ConfigError's heading names the kind of file at
     fault (the command's: spacecraft description, scenario, batch file), or the command line
     when no problem lies in a file."""
-    if not isinstance(e, ConfigError) or isinstance(e, OutputError) or not e.problems:
+    # an output folder's or an FE model's error says where itself (the folder; the FE object and field)
+    if not isinstance(e, ConfigError) or isinstance(e, (OutputError, FEMError)) or not e.problems:
         return str(e)
     command = next((a for a in argv if not a.startswith("-")), "")
     in_files = [p for p in e.problems if p.file]
@@ -88,10 +117,26 @@ def _bad_input(e: Exception, argv: list) -> str:
     return "\n  ".join([f"{n} problem{'s' if n != 1 else ''} in the {kind}:"] + [str(p) for p in e.problems])
 
 
+def freeze_heap_at_exit() -> None:
+    """Register gc.freeze as an exit handler (once per process).  At exit the interpreter runs a
+    full cyclic collection over every object it tracks (numpy's and flexfmu's modules): 10-15 ms
+    of each command here, after its work is done and its files are closed.  Frozen objects are
+    left out of that pass; reference counting still frees the rest and the other exit handlers
+    still run, so nothing is lost (Python never promised finalizers of objects alive at exit)."""
+    if not _EXIT_HANDLER:
+        atexit.register(gc.freeze)
+        _EXIT_HANDLER.append(gc.freeze)
+
+
+_EXIT_HANDLER: list = []
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    freeze_heap_at_exit()
     try:
-        args = make_parser().parse_args(_join_negative_values(argv))
+        # the subcommand comes first: the parser's only option of its own is --help
+        args = make_parser(argv[0] if argv else None).parse_args(_join_negative_values(argv))
         rc = args.func(args)
         sys.stdout.flush()             # here, where a closed pipe can still be reported cleanly
         return rc

@@ -86,7 +86,7 @@ def cmd_build(args) -> int:
     n_bad = 0
     for p in paths:
         if args.fmi == 3:       # flexfmu's own reader runs FMI 2.0 FMUs: fmpy's checks and reader
-            from fmpy import read_model_description     # here: fmpy only for FMI 3.0 (a fast --help)
+            from fmpy import read_model_description     # lazy: fmpy only for FMI 3.0 (a fast --help)
 
             problems = fmi3_validation_problems(p)
             md = read_model_description(str(p))
@@ -172,7 +172,7 @@ def cmd_fmu_env(args) -> int:
     for name in ("numpy", "scipy", "fmpy", "pythonfmu", "flexfmu"):
         print(f"{name:11s} {ver(name)}")
     try:
-        from pythonfmu.builder import FmuBuilder     # here: pythonfmu is optional at run time
+        from pythonfmu.builder import FmuBuilder     # lazy: pythonfmu is optional at run time
 
         print(f"pythonfmu binary for this platform: {'yes' if FmuBuilder.has_binary() else 'NO'}")
     except Exception as e:  # noqa: BLE001

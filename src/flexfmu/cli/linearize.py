@@ -25,7 +25,7 @@ def register(sub) -> None:
 
 
 def cmd_linearize(args) -> int:
-    from ..dynamics.linear import linearize      # here: scipy.optimize / scipy.linalg (a fast --help)
+    from ..dynamics.linear import linearize      # lazy: scipy.optimize / scipy.linalg (a fast --help)
 
     sc = load_spacecraft(args.spacecraft, overrides=overrides(args.set))
     out = Path(args.out)

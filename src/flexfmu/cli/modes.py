@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config.stages import load_stage_model
+from ..problems import ConfigError, Problem
 
 
 def register(sub) -> None:
@@ -26,9 +27,22 @@ def register(sub) -> None:
     mp.set_defaults(func=cmd_modes)
 
 
-def cmd_modes(args) -> int:
-    from ..fem.analysis import analyse    # here: scipy.sparse (a fast --help)
+def check_counts(count: int, plots: int) -> None:
+    """``--count`` >= 1 (a count of 0 would leave nothing to plot, a negative one a solver's
+    message about count + 1) and ``--plots`` >= 0 (a negative K would slice modes off the end)."""
+    problems = []
+    if count < 1:
+        problems.append(Problem("--count", f"must be an integer >= 1 (modes incl. the rigid-body ones), got {count}"))
+    if plots < 0:
+        problems.append(Problem("--plots", f"must be an integer >= 0 (mode-shape plots), got {plots}"))
+    if problems:
+        raise ConfigError(problems)
 
+
+def cmd_modes(args) -> int:
+    from ..fem.analysis import analyse    # lazy: scipy.sparse (a fast --help)
+
+    check_counts(args.count, args.plots)  # before the stage is read and the model assembled
     res = analyse(load_stage_model(args.stage, element_length=args.element_length), count=args.count, mass=args.mass)
     files = _plots(res, Path(args.out), args.plots) if args.out else []
     public = {k: v for k, v in res.items() if not k.startswith("_")}
@@ -52,7 +66,7 @@ def cmd_modes(args) -> int:
 
 
 def _plots(res: dict, out: Path, n_plots: int) -> list[str]:
-    import matplotlib              # here: matplotlib is the plot extra (and slow to import)
+    import matplotlib              # lazy: matplotlib is the plot extra (and slow to import)
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -10,10 +10,7 @@ import numpy as np
 from ..config import load_spacecraft
 from ..dynamics.outputs import output_specs
 from ..dynamics.structure import build
-from ..exchange.results import check_format, file_name, table_of_simulation, write as write_results
-from ..loads import check_csv_coordinates, read_csv
 from ..outdir import prepare_output
-from ..plots import RunInfo, event_time, sources, write_all
 from ..progress import Progress
 from ..simulate import METHODS, CsvWriter, SigintFlag, check_solver, check_times, simulate, use_core
 from .common import overrides, write_json
@@ -73,6 +70,8 @@ def _simulate_loads(args, sc, model) -> tuple:
     ConfigError naming the file and column)."""
     loads = tuple(sc.loads)
     if args.loads is not None:
+        from ..loads import check_csv_coordinates, read_csv  # lazy: the load tables, only with --loads
+
         extra = read_csv(args.loads)
         check_csv_coordinates(extra, [c.name for c in model.layout.coordinates], str(args.loads))
         loads += extra
@@ -84,8 +83,8 @@ def _simulate_control(args, sc, model, engine: str) -> tuple:
     --sample-period, (None, None) without a controller; the closed loop needs the core."""
     if getattr(sc, "control", None) is None and args.control is None and args.sample_period is None:
         return None, None                         # no controller: do not import scipy (0.4 s of a run)
-    from ..closed_loop import control_for_run     # here: flexfmu.control imports scipy.linalg (a fast --help)
-    from ..control import Controller, law_of
+    from ..closed_loop import control_for_run  # lazy: flexfmu.control imports scipy.linalg, only with a controller
+    from ..control import Controller, law_of  # lazy: scipy.linalg, only with a controller
 
     spec = control_for_run(getattr(sc, "control", None), args.control, args.sample_period, str(args.spacecraft))
     if spec is None:
@@ -104,7 +103,9 @@ def _write_control_csv(path: Path, run) -> None:
 
 def cmd_simulate(args) -> int:
     # every argument checked before any work
-    fmt = check_format(args.format) if args.format else None
+    if args.format:
+        from ..exchange import results as exchange  # lazy: the exchange writers, only with --format
+    fmt = exchange.check_format(args.format) if args.format else None
     stop, dt = check_times(args.stop_time, args.interval, stop_name="--stop-time", interval_name="--interval")
     method = _method(args.method)
     check_solver(method, args.rtol, args.atol, method_name="--method", rtol_name="--rtol", atol_name="--atol",
@@ -123,10 +124,10 @@ def cmd_simulate(args) -> int:
             "spacecraft": sc.name, "verdict": "running", "status": None, "message": "started", "warnings": [],
             "stop_time": stop, "output_interval": dt, "method": method, "engine": engine, "rtol": args.rtol,
             "atol": args.atol, "loads": [ld.target for ld in loads], "orbit_period_s": orbit.period,
-            "files": ["results.csv", "simulate.json"] + ([file_name(fmt)] if fmt else []),
+            "files": ["results.csv", "simulate.json"] + ([exchange.file_name(fmt)] if fmt else []),
         }
         if spec is not None:
-            from ..closed_loop import control_summary     # scipy.linalg: only with a controller
+            from ..closed_loop import control_summary  # lazy: scipy.linalg, only with a controller
 
             summary["control"] = control_summary(spec, ctl)
             summary["files"].append("control.csv")
@@ -140,16 +141,16 @@ def cmd_simulate(args) -> int:
                 if spec is None:
                     res = simulate(model, orbit, stop, method=method, engine=engine, **kw)
                 else:                            # the closed loop, held torque per sample (flexfmu.closed_loop)
-                    from ..closed_loop import simulate_controlled
-                    from ..control import SampleClock
+                    from ..closed_loop import simulate_controlled  # lazy: scipy.linalg, only with a controller
+                    from ..control import SampleClock  # lazy: scipy.linalg, only with a controller
 
                     run = simulate_controlled(model, orbit, stop, ctl, SampleClock(spec.sample_period), ref=spec.ref,
                                               **kw)
                     res = run.result
                     _write_control_csv(out.record("control.csv"), run)
             if fmt:                              # --format: from the recorded arrays, beside results.csv
-                write_results(table_of_simulation(res, output_specs(model), {"source": sc.name, "kind": "simulate",
-                              "verdict": res.verdict}), out.path, fmt, declare=out.record)
+                exchange.write(exchange.table_of_simulation(res, output_specs(model), {
+                    "source": sc.name, "kind": "simulate", "verdict": res.verdict}), out.path, fmt, declare=out.record)
         except BaseException as e:              # an error out of the run: the summary says so
             progress.finish()
             if isinstance(e, KeyboardInterrupt):            # a second Ctrl-C
@@ -186,6 +187,8 @@ def _simulate_plots(args, out, res, sc, model, orbit, summary: dict) -> list[str
     """libration.png, tips.png, modes.png and report.html of a finished ``simulate`` into the
     folder ``out``; their names.  A plot that fails costs nothing else: its error goes into
     the summary (``plot_error``), as for ``flexfmu run``."""
+    from ..plots import RunInfo, event_time, sources, write_all  # lazy: the plots, not for --no-plots runs
+
     try:
         linear, notes = sources.linear_marks(model, orbit, float(res.t[-1]))
         if notes:

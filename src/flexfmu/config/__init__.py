@@ -13,7 +13,6 @@ from .loader import (
     load_spacecraft,
     loads_spacecraft,
     override_names,
-    parse_value,
     spacecraft_from_dict,
 )
 from .model import (
@@ -36,6 +35,7 @@ from .model import (
     SystemModes,
     Wheel,
 )
+from .schema import parse_value
 
 __all__ = [
     # dataclasses

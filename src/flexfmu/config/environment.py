@@ -14,6 +14,7 @@ it (:func:`aux_rows`) without importing the load physics.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Optional
@@ -70,8 +71,6 @@ def from_table(cls, d, where: str, rename: dict | None = None, extra: tuple = ("
     """An instance of the frozen dataclass ``cls`` from a TOML table ``d`` (keys as the fields,
     ``rename`` maps TOML names to field names); ConfigError with every problem under ``where``
     (unknown keys included, with the allowed ones)."""
-    import dataclasses
-
     rename = rename or {}
     fields = [f.name for f in dataclasses.fields(cls) if not f.name.startswith("_")]
     inverse = {v: k for k, v in rename.items()}
@@ -100,9 +99,10 @@ class PointRequest:
     position: tuple
 
 
-def check_member(sc, c: Collector, member: str, key: str = "member") -> None:
-    """Problems of a load's ``member``: it must exist and must not deploy."""
-    from .model import CENTRAL          # model.py imports this module
+def check_member(sc, c: Collector, member: str, key: str = "member", deploying: str = "") -> None:
+    """Problems of a load's ``member``: it must exist.  ``deploying``: why this load refuses a
+    deploying member (empty: accepted, the load's physics follows the current length l(t))."""
+    from .model import CENTRAL  # lazy: model.py imports this module
 
     if not c.check(isinstance(member, str) and bool(member), key, f"must be a member name or 'Bc', got {member!r}"):
         return
@@ -112,16 +112,21 @@ def check_member(sc, c: Collector, member: str, key: str = "member") -> None:
     if not c.check(member in names, key, f"member {member!r} does not exist (members: {', '.join(names) or 'none'}, "
                    f"or 'Bc')"):
         return
-    if sc.member(member).deploy is not None:
-        c.add(key, f"{member!r} deploys: loads on a deploying member are not supported (their facets would "
-              "stay at the initial length)")
+    if deploying and sc.member(member).deploy is not None:
+        c.add(key, f"{member!r} deploys: {deploying}")
+
+
+def deploys(sc, member: str) -> bool:
+    """True when ``member`` is a member of ``sc`` with a [deploy] table (its loads follow l(t))."""
+    return isinstance(member, str) and member in [m.name for m in sc.members] and sc.member(member).deploy is not None
 
 
 def member_surface(sc, member: str, facets: int, area: Optional[float], normal, position) -> tuple:
     """(point requests, areas, normal in the member frame) of a member's surface split into
     ``facets`` equal lengths along its axis (facet centres on the centreline) or, on ``Bc``,
-    one facet at ``position``.  ``area`` [m^2] default: length x width of a plate."""
-    from .model import CENTRAL          # model.py imports this module
+    one facet at ``position``.  ``area`` [m^2] default: length x width of a plate.  (A deploying
+    member's facets sit at fractions of the current length instead: flexfmu.loads.envbase.)"""
+    from .model import CENTRAL  # lazy: model.py imports this module
 
     if member == CENTRAL:
         return [PointRequest(member, tuple(position))], np.array([float(area)]), normal
@@ -136,14 +141,19 @@ def member_surface(sc, member: str, facets: int, area: Optional[float], normal, 
 def surface_requests(sc, spec) -> list:
     """The probe points a flat-surface load (srp, drag: ``member``, ``facets``, ``area``,
     ``normal``, ``position``) needs: its facet centres, and the member's origin and the
-    tip of its unit normal (to turn the normal into the body frame)."""
+    tip of its unit normal (to turn the normal into the body frame).  No points on a deploying member:
+    its facets follow the current length l(t) and are resolved from the deploying member's own
+    tables (flexfmu.loads.envbase.deploying_facets), not as fixed probes."""
+    if deploys(sc, spec.member):
+        return []
     reqs = member_surface(sc, spec.member, int(spec.facets), spec.area, spec.normal, spec.position)[0]
     return reqs + [PointRequest(spec.member, (0.0, 0.0, 0.0)), PointRequest(spec.member, tuple(unit(spec.normal)))]
 
 
 def surface_problems(sc, c: Collector, member: str, area, facets, position) -> None:
-    """Problems of the surface keys shared by srp and drag."""
-    from .model import CENTRAL          # model.py imports this module
+    """Problems of the surface keys shared by srp and drag (a deploying member is accepted: the
+    facets follow its current length)."""
+    from .model import CENTRAL  # lazy: model.py imports this module
 
     check_member(sc, c, member)
     if area is not None:
@@ -167,7 +177,8 @@ class _SurfaceLoad:
     """The fields of a load on a member's flat surface (srp, drag: ``member``, its inputs'
     prefix ``name``, ``area`` [m^2], ``normal`` in the member frame, ``position`` [m] on Bc,
     ``facets``) and what it needs of the spacecraft: its member and default area checked, and
-    its probe points."""
+    its probe points.  On a deploying member the facets cover the deployed part [0, l(t)]:
+    ``area`` (default length x width) is that of the full material length L, scaled by l(t) / L."""
 
     member: str = ""
     name: str = ""
@@ -275,7 +286,9 @@ class ThermalBending:
     mean ``temperature`` T [K], ``expansion`` alpha_T [1/K] and ``solar_flux`` S [W/m^2]
     (eq. H1-H2).  ``sun`` the direction to the Sun in N, ``eclipse``/``shadow_radius`` as srp.
     ``lag`` tau [s] > 0: the curvature lags (eq. H4) from ``initial_curvature`` [1/m] (B, default
-    the quasi-static value at the start)."""
+    the quasi-static value at the start).  Or, with the physical properties, the wall's ``density``
+    rho [kg/m^3] and ``specific_heat`` c [J/(kg K)]: the lag tau = rho c h / (k h / r^2 + 4 eps sigma T^3)
+    of eq. (H1) (:attr:`tau`)."""
 
     member: str = ""
     name: str = ""
@@ -292,6 +305,8 @@ class ThermalBending:
     eclipse: bool = True
     shadow_radius: float = R_EARTH
     lag: Optional[float] = None
+    density: Optional[float] = None
+    specific_heat: Optional[float] = None
     initial_curvature: Optional[tuple] = None
 
     def __post_init__(self):
@@ -299,9 +314,11 @@ class ThermalBending:
         given = [k for k in _PHYSICAL if getattr(self, k) is not None]
         if self.lag is not None and number(c, "lag", self.lag, 0.0, strict=True, unit_text=" s"):
             object.__setattr__(self, "lag", float(self.lag))
+        self._capacity_problems(c)
         if self.initial_curvature is not None:
-            if self.lag is None:
-                c.add("initial_curvature", "needs 'lag': the quasi-static curvature has no state to start from")
+            if self.lag is None and self.density is None:
+                c.add("initial_curvature", "needs 'lag' (or 'density' and 'specific_heat'): the quasi-static "
+                      "curvature has no state to start from")
             else:
                 vec3(c, "initial_curvature", self.initial_curvature)
         if self.curvature is not None:
@@ -324,6 +341,34 @@ class ThermalBending:
         c.check(isinstance(self.name, str), "name", f"must be a string, got {self.name!r}")
         c.raise_if_any()
 
+    def _capacity_problems(self, c: Collector) -> None:
+        """Problems of ``density``/``specific_heat``: both or neither, > 0, with the tube's
+        physical properties (their conductance divides the capacity) and not with ``lag``."""
+        pair = {k: getattr(self, k) for k in ("density", "specific_heat")}
+        if all(v is None for v in pair.values()):
+            return
+        for k, v in pair.items():
+            other = "specific_heat" if k == "density" else "density"
+            if v is None:
+                c.add(other, f"needs '{k}' too: the thermal lag is rho c h over the conductance of eq. (H1)")
+            else:
+                number(c, k, v, 0.0, strict=True, unit_text=" kg/m^3" if k == "density" else " J/(kg K)")
+        where = next(k for k, v in pair.items() if v is not None)
+        if self.lag is not None:
+            c.add(where, "not used with 'lag': give either the lag tau [s] or the wall's density and specific_heat")
+        if self.curvature is not None:
+            c.add(where, "needs the tube's physical properties (their conductance), not 'curvature'; or give 'lag'")
+
+    @property
+    def tau(self) -> Optional[float]:
+        """The thermal lag tau [s] of eq. (H4): ``lag``, or rho c h / (k h / r^2 + 4 eps sigma T^3) of
+        eq. (H1) from ``density`` and ``specific_heat``; None when quasi-static."""
+        if self.lag is not None:
+            return self.lag
+        if self.density is None:
+            return None
+        return self.density * self.specific_heat * self.thickness / self._loss
+
     @property
     def kappa0(self) -> float:
         """kappa0 [1/m] (eq. H2)."""
@@ -343,8 +388,8 @@ class ThermalBending:
 
     @property
     def lagged(self) -> bool:
-        """True when the curvature lags the Sun (``lag`` given: eq. H4, three states)."""
-        return self.lag is not None
+        """True when the curvature lags the Sun (``lag`` or the wall's capacity given: eq. H4, three states)."""
+        return self.tau is not None
 
     def problems_in(self, sc, c: Collector) -> None:
         check_member(sc, c, self.member)
@@ -368,9 +413,11 @@ class ThermalBending:
         k0 = abs(self.kappa0)
         scale = k0 if 0.0 < k0 < float("inf") else 1.0
         return tuple((f"{name}.kappa_{a}", "1/m", f"thermal load {name}: lagged thermal curvature of "
-                      f"{self.member}, body {a} (eq. H4, lag {self.lag:g} s)", float(scale), name) for a in "xyz")
+                      f"{self.member}, body {a} (eq. H4, lag {self.tau:g} s)", float(scale), name) for a in "xyz")
 
     def requests(self, sc):
+        if deploys(sc, self.member):        # its axis and bending directions come from the deploying tables
+            return []
         L = sc.member(self.member).length
         return [PointRequest(self.member, (0.0, 0.0, 0.0)), PointRequest(self.member, (L, 0.0, 0.0))]
 
@@ -423,7 +470,9 @@ class Thruster:
             last = b
 
     def problems_in(self, sc, c: Collector) -> None:
-        check_member(sc, c, self.member)
+        check_member(sc, c, self.member, deploying="a thruster on a deploying member is not supported (its "
+                     "'position' is fixed in the member frame, while the deployed part [0, l(t)] changes length): "
+                     "mount it on 'Bc' or on a fixed-length member")
 
     def requests(self, sc):
         return [PointRequest(self.member, tuple(self.position)), PointRequest(self.member, (0.0, 0.0, 0.0)),
@@ -449,12 +498,21 @@ class Thruster:
         return tuple(v for w in self.on for v in w)
 
 
+#: the CMG's ``gimbal`` modes: the angle prescribed by its inputs, or a state driven by a rate input
+GIMBAL_MODES = ("prescribed", "state")
+
+
 @dataclass(frozen=True)
 class ControlMomentGyro:
     """``rotor_inertia`` J [kg m^2] spinning at ``speed`` Omega [rad/s] about ``spin_axis`` a0
     (Bc frame) at gimbal angle 0, turned about ``gimbal_axis`` g (Bc frame, perpendicular to
     a0); ``gimbal_angle`` delta0 [rad] at t = 0, ``rate`` [rad/s] over the intervals ``on``
-    (pairs [t0, t1] [s]; empty: always).  ``member``: only ``Bc``."""
+    (pairs [t0, t1] [s]; empty: always).  ``member``: only ``Bc``.
+
+    ``gimbal``: ``"prescribed"`` (default: delta(t) from the inputs gimbal_angle, gimbal_rate,
+    gimbal_epoch) or ``"state"`` (delta is the auxiliary state '<name>.gimbal_angle' [rad] from
+    ``gimbal_angle``, d delta/dt = the one input '<name>.gimbal_rate', which ``rate``/``on`` drive
+    in flexfmu simulate and a steering law drives in an FMU)."""
 
     rotor_inertia: float = 0.0
     speed: float = 0.0
@@ -465,9 +523,12 @@ class ControlMomentGyro:
     gimbal_angle: float = 0.0
     rate: float = 0.0
     on: tuple = ()
+    gimbal: str = "prescribed"
 
     def __post_init__(self):
         c = Collector()
+        c.check(self.gimbal in GIMBAL_MODES, "gimbal", f"must be one of {', '.join(map(repr, GIMBAL_MODES))}, "
+                f"got {self.gimbal!r}")
         number(c, "rotor_inertia", self.rotor_inertia, 0.0, unit_text=" kg m^2")
         number(c, "speed", self.speed, unit_text=" rad/s")
         number(c, "gimbal_angle", self.gimbal_angle, unit_text=" rad")
@@ -489,6 +550,20 @@ class ControlMomentGyro:
     def requests(self, sc):
         return [PointRequest("Bc", (0.0, 0.0, 0.0)), PointRequest("Bc", tuple(unit(self.gimbal_axis))),
                 PointRequest("Bc", tuple(unit(self.spin_axis)))]
+
+    @property
+    def gimbal_state(self) -> bool:
+        """True when the gimbal angle is an auxiliary state (``gimbal = "state"``)."""
+        return self.gimbal == "state"
+
+    def aux_rows(self, name: str) -> tuple:
+        """With ``gimbal = "state"`` the gimbal angle delta: one state '<name>.gimbal_angle' [rad]
+        (size 1 rad) as a (name, unit, description, scale, load) row (flexfmu.dynamics.layout.AuxState's
+        fields); none when prescribed."""
+        if not self.gimbal_state:
+            return ()
+        return ((f"{name}.gimbal_angle", "rad", f"cmg {name}: gimbal angle delta, d delta/dt = the input "
+                 f"{name}.gimbal_rate (eq. G4)", 1.0, name),)
 
     def rate_at(self, t: float) -> float:
         """The gimbal rate [rad/s] at t [s] (right-continuous)."""

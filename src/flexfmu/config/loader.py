@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import copy
 import math
-import numbers
 import re
 import sys
 from pathlib import Path
@@ -27,11 +26,9 @@ else:  # pragma: no cover - Python 3.10
 
 from ..orbit import R_EARTH
 from . import members as member_kinds
-from .control import control_from_mapping
-from .environment import from_mapping as env_from_mapping
-from .loads import check_coordinates, from_mapping as load_from_mapping
 from .model import (
     CENTRAL,
+    ORIENTATIONS,
     CentralBeam,
     CentralBody,
     Distribution,
@@ -49,8 +46,8 @@ from .model import (
     tree_problems,
 )
 from .schema import (FROM_FIELD, SAME, BadValue, Builtins, Collector, ConfigError, Problem, Reported, Table, boolean,
-                     construct, describe, did_you_mean, integer, join, label, number, numbers_, override_items,
-                     package_data, parse_toml, parse_value, read_toml, string, table_keys, vector)
+                     construct, describe, did_you_mean, integer, is_real, label, number, numbers_, override_items,
+                     package_data, parse_toml, read_toml, string, table_keys, vector)
 
 __all__ = [
     "load_spacecraft",
@@ -58,7 +55,6 @@ __all__ = [
     "spacecraft_from_dict",
     "builtin_names",
     "builtin_path",
-    "parse_value",
     "override_names",
     "DEFAULT_ORBIT_PERIOD",
 ]
@@ -123,7 +119,7 @@ def load_spacecraft(source: Union[str, Path], overrides: Optional[Mapping[str, A
 
     ``overrides`` maps override names (``pitch``, ``orbit.eccentricity``,
     ``B1.deploy.enabled``, ...) to values, strings as typed on a command line
-    (parsed by :func:`parse_value`) or Python values; a sequence of
+    (parsed by :func:`~flexfmu.config.schema.parse_value`) or Python values; a sequence of
     ``(name, value)`` pairs works too, and a name given twice there is an error.
     They are applied before validation.  Raises one :class:`ConfigError`
     listing every problem; a problem of an override itself (unknown or empty
@@ -147,15 +143,14 @@ def spacecraft_from_dict(d: Mapping[str, Any], file: str = "<dict>",
                          overrides: Optional[Mapping[str, Any]] = None) -> Spacecraft:
     """Build a spacecraft from a dict shaped like the TOML file (not modified)."""
     if not isinstance(d, Mapping):
-        raise ConfigError(Problem("", f"a description must be a table (mapping), got {_describe(d)}", file))
+        raise ConfigError(Problem("", f"a description must be a table (mapping), got {describe(d)}", file))
     return _build_spacecraft(copy.deepcopy(dict(d)), file, overrides)
 
 
 def variant_toml(source: Union[str, Path], overrides: Mapping[str, Any], name: str) -> str:
     """TOML text of a built-in or file description with ``overrides`` applied
     and renamed ``name`` (validated; comments are not kept)."""
-    from .toml_write import dumps
-
+    from .toml_write import dumps  # lazy: the TOML writer (json), not needed to read a description
     if isinstance(source, str) and source in builtin_names():
         path, text = builtin_path(source), BUILTIN.text(source)
     else:
@@ -255,7 +250,7 @@ def _apply_one(raw: dict, name: str, value: Any) -> tuple[list[str], list[str]]:
     if parts[0] == CENTRAL:
         if len(parts) != 2 or parts[1] not in CENTRAL_OVERRIDE_KEYS:
             known = [f"{CENTRAL}.{k}" for k in CENTRAL_OVERRIDE_KEYS]
-            raise _BadOverride(f"unknown override name {name!r}{_did_you_mean(name, known)}; for the central "
+            raise _BadOverride(f"unknown override name {name!r}{did_you_mean(name, known)}; for the central "
                                "body: " + ", ".join(known))
         central = raw.get("central")
         beam = central.get("beam") if isinstance(central, dict) else None
@@ -281,26 +276,26 @@ def _apply_one(raw: dict, name: str, value: Any) -> tuple[list[str], list[str]]:
             why = f"unknown override name {name!r} (no member named {parts[0]!r})"
         else:
             why = f"unknown override name {name!r}"
-        why += _did_you_mean(name, override_names(names) if names else override_names(["<member>"]))
+        why += did_you_mean(name, override_names(names) if names else override_names(["<member>"]))
         raise _BadOverride(f"{why}; {_possible_names_text(names)}")
     paths: list[str] = []
     for i, m in hits:
-        label = _label("members", i, m)
+        where = label("members", i, m)
         if len(rest) == 1:
             key = rest[0]
             if key in ("tip_y", "tip_z"):
                 _set_tip(m, 0 if key == "tip_y" else 1, value)
-                paths.append(f"{label}.initial_tip")
+                paths.append(f"{where}.initial_tip")
                 continue
             if key in ("mass", "mass_per_length") and value is not None:
                 m.pop("mass", None)  # an override replaces the other way of giving the mass
                 m.pop("mass_per_length", None)
             _set(m, key, value)
-            paths.append(f"{label}.{key}")
+            paths.append(f"{where}.{key}")
         else:
-            table = _subtable(m, rest[0], f"{label}.{rest[0]}", name, created)
+            table = _subtable(m, rest[0], f"{where}.{rest[0]}", name, created)
             _set(table, rest[1], value)
-            paths.append(f"{label}.{rest[0]}.{rest[1]}")
+            paths.append(f"{where}.{rest[0]}.{rest[1]}")
     return paths, created
 
 
@@ -333,44 +328,21 @@ def _annotate(p: Problem, notes: list[tuple[str, str]]) -> Problem:
 # ---------------------------------------------------------------------------
 # typed reading of tables
 
-_TypeProblem = BadValue  # a value of the wrong type (message says what was expected; config.schema)
-
-
-_Reported = Reported     # problems were already recorded in the collector (config.schema)
-_REQUIRED = FROM_FIELD   # _Table.get without a default: the field's, else required
-_SAME = SAME
-
-
-_describe = describe          # the value as messages show it (config.schema)
-_did_you_mean = did_you_mean  # " (did you mean 'x'?)" (config.schema)
-
-
-def _is_number(v: Any) -> bool:
-    return isinstance(v, numbers.Real) and not isinstance(v, bool)
-
-
-_Ctx = Collector  # the loader's problems: the one collector (config.schema); file added at the end
-
-
-_join = join      # "prefix.key" (config.schema)
-_label = label    # "members[1] (B2)" (config.schema)
-
-
 class _Table(Table):
     """A TOML table being read (config.schema's Table: unknown keys reported, typed values,
     ``bad`` the keys whose checks are skipped); here a converter is called as
     ``conv(value, ctx, path)``, so that a nested table reports under its key path."""
 
-    def __init__(self, ctx: _Ctx, data: Any, path: str, allowed):
+    def __init__(self, ctx: Collector, data: Any, path: str, allowed):
         """``allowed``: the keys, or the dataclass whose fields they are (a key then read
         without a default takes its field's default: the defaults live in model.py)."""
         if not isinstance(data, Mapping):
-            raise _TypeProblem(f"must be a table, got {_describe(data)}")
+            raise BadValue(f"must be a table, got {describe(data)}")
         cls = allowed if isinstance(allowed, type) else None
         super().__init__(ctx, data, path, cls, keys=None if cls else allowed)
         self.ctx = ctx
 
-    def get(self, k: str, conv: Callable, default: Any = _REQUIRED, sub: Any = _SAME,
+    def get(self, k: str, conv: Callable, default: Any = FROM_FIELD, sub: Any = SAME,
             missing: str = "missing required value") -> Any:
         """Value of ``k`` converted by ``conv(value, ctx, path)``; ``default`` if
         absent (required if no default).  On a problem, records it, marks ``k``
@@ -403,33 +375,30 @@ def _uniform(value: float) -> Distribution:
         raise ConfigError([Problem("" if p.key == "values" else p.key, p.message) for p in e.problems]) from None
 
 
-def _distribution(v, ctx: _Ctx, path: str) -> Distribution:
-    if _is_number(v):
+def _distribution(v, ctx: Collector, path: str) -> Distribution:
+    if is_real(v):
         return _uniform(_number(v))
     if not isinstance(v, Mapping):
-        raise _TypeProblem(f"must be a number or a table {{values = [...], stations = [...]}}, got {_describe(v)}")
+        raise BadValue(f"must be a number or a table {{values = [...], stations = [...]}}, got {describe(v)}")
     t = _Table(ctx, v, path, DIST_KEYS)
     values = t.get("values", _numbers)
     stations = t.get("stations", _numbers, ())
     if t.bad:
-        raise _Reported
+        raise Reported
     return Distribution(values, stations)
 
 
 def _modes(allowed: tuple[str, ...]):
-    def conv(v, ctx: _Ctx, path: str) -> Modes:
+    def conv(v, ctx: Collector, path: str) -> Modes:
         t = _Table(ctx, v, path, allowed)
         kw = {k: t.get(k, _integer, 0) for k in allowed}
         if t.bad:
-            raise _Reported
+            raise Reported
         return Modes(**kw)
     return conv
 
 
-_construct = construct   # cls(**kwargs), its problems under the path but for the bad keys (config.schema)
-
-
-def _joint(v, ctx: _Ctx, path: str) -> Joint:
+def _joint(v, ctx: Collector, path: str) -> Joint:
     t = _Table(ctx, v, path, Joint)
     if t.data.get("type", "fixed") == "fixed" and t.has("axis"):
         ctx.add(t.key("axis"), "applies to a hinge or slider; this joint is fixed (it would be ignored)")
@@ -437,13 +406,13 @@ def _joint(v, ctx: _Ctx, path: str) -> Joint:
     kw = dict(type=t.get("type", _string), axis=t.get("axis", _vec3), stiffness=t.get("stiffness", _number),
               damping=t.get("damping", _number), initial=t.get("initial", _number),
               initial_rate=t.get("initial_rate", _number))
-    obj = _construct(ctx, Joint, path, kw, t.bad)
+    obj = construct(ctx, Joint, path, kw, t.bad)
     if obj is None:
-        raise _Reported
+        raise Reported
     return obj
 
 
-def _duration_from_velocity(ctx: _Ctx, t: "_Table", frm, to, acc) -> float:
+def _duration_from_velocity(ctx: Collector, t: "_Table", frm, to, acc) -> float:
     """Duration [s] of a profile given its (cruise) velocity [m/s]: |to - from| / v
     at constant velocity, |to - from| / v + v / a for the trapezoid."""
     vel = t.get("velocity", _number, sub=1.0)
@@ -468,7 +437,7 @@ def _duration_from_velocity(ctx: _Ctx, t: "_Table", frm, to, acc) -> float:
     return d / vel + vel / acc if acc > 0 else 1.0
 
 
-def _profile(v, ctx: _Ctx, path: str) -> Profile:
+def _profile(v, ctx: Collector, path: str) -> Profile:
     t = _Table(ctx, v, path, DEPLOY_KEYS)
     frm, to = t.get("from", _number, sub=1.0), t.get("to", _number, sub=1.0)
     acc = t.get("acceleration", _number, None)
@@ -481,19 +450,19 @@ def _profile(v, ctx: _Ctx, path: str) -> Profile:
     bad = set(t.bad)
     if bad & {"from", "to", "duration"}:
         bad.add("acceleration")  # its feasibility check used stand-ins
-    obj = _construct(ctx, Profile, path, kw, bad)
+    obj = construct(ctx, Profile, path, kw, bad)
     if obj is None:
-        raise _Reported
+        raise Reported
     return obj
 
 
 # ---------------------------------------------------------------------------
 # sections
 
-def _member(ctx: _Ctx, raw: Any, label: str) -> Optional[Member]:
+def _member(ctx: Collector, raw: Any, label: str) -> Optional[Member]:
     try:
         t = _Table(ctx, raw, label, MEMBER_KEYS)
-    except _TypeProblem as e:
+    except BadValue as e:
         ctx.add(label, f"each [[members]] entry {e}")
         return None
     n0 = len(ctx.problems)
@@ -559,7 +528,7 @@ def _member(ctx: _Ctx, raw: Any, label: str) -> Optional[Member]:
         bad |= {"modes", "deploy"}
     if bad & {"axis", "normal"}:
         bad |= {"axis", "normal"}
-    obj = _construct(ctx, Member, label, kw, bad)
+    obj = construct(ctx, Member, label, kw, bad)
     if t.has("mass"):  # the file gave the mass: name that key, not the derived mass_per_length
         mpl_key = t.key("mass_per_length")
         ctx.problems[n0:] = [Problem(t.key("mass"), p.message) if p.key == mpl_key else p
@@ -567,7 +536,7 @@ def _member(ctx: _Ctx, raw: Any, label: str) -> Optional[Member]:
     return obj if len(ctx.problems) == n0 else None
 
 
-def _central_beam(v, ctx: _Ctx, path: str) -> CentralBeam:
+def _central_beam(v, ctx: Collector, path: str) -> CentralBeam:
     t = _Table(ctx, v, path, CentralBeam)
     kw = dict(length=t.get("length", _number, sub=math.inf),
               mass_per_length=t.get("mass_per_length", _distribution, sub=Distribution.uniform(0.0)),
@@ -579,56 +548,56 @@ def _central_beam(v, ctx: _Ctx, path: str) -> CentralBeam:
         bad |= {"initial_modes", "EI_y", "EI_z"}
     if bad & {"EI_y", "EI_z"}:
         bad.add("modes")
-    obj = _construct(ctx, CentralBeam, path, kw, bad)
+    obj = construct(ctx, CentralBeam, path, kw, bad)
     if obj is None:
-        raise _Reported
+        raise Reported
     return obj
 
 
-def _central(v, ctx: _Ctx, path: str) -> CentralBody:
+def _central(v, ctx: Collector, path: str) -> CentralBody:
     t = _Table(ctx, v, path, CentralBody)
     kw = dict(mass=t.get("mass", _number, sub=math.inf),
               inertia=t.get("inertia", _inertia6, sub=(1.0, 1.0, 1.0, 0.0, 0.0, 0.0)),
               cm=t.get("cm", _vec3), beam=t.get("beam", _central_beam))
-    obj = _construct(ctx, CentralBody, path, kw, t.bad)
+    obj = construct(ctx, CentralBody, path, kw, t.bad)
     if obj is None:
-        raise _Reported
+        raise Reported
     return obj
 
 
-def _wheel(ctx: _Ctx, raw: Any, label: str) -> Optional[Wheel]:
+def _wheel(ctx: Collector, raw: Any, label: str) -> Optional[Wheel]:
     try:
         t = _Table(ctx, raw, label, Wheel)
-    except _TypeProblem as e:
+    except BadValue as e:
         ctx.add(label, f"each [[wheels]] entry {e}")
         return None
     n0 = len(ctx.problems)
     kw = dict(name=t.get("name", _string, sub="_"), axis=t.get("axis", _vec3, sub=(0.0, 0.0, 1.0)),
               inertia=t.get("inertia", _number, sub=math.inf), speed=t.get("speed", _number),
               mode=t.get("mode", _string))
-    obj = _construct(ctx, Wheel, label, kw, t.bad)
+    obj = construct(ctx, Wheel, label, kw, t.bad)
     return obj if len(ctx.problems) == n0 else None
 
 
-def _point(ctx: _Ctx, raw: Any, label: str) -> Optional[Point]:
+def _point(ctx: Collector, raw: Any, label: str) -> Optional[Point]:
     try:
         t = _Table(ctx, raw, label, Point)
-    except _TypeProblem as e:
+    except BadValue as e:
         ctx.add(label, f"each [[points]] entry {e}")
         return None
     n0 = len(ctx.problems)
     kw = dict(name=t.get("name", _string, sub="_"), member=t.get("member", _string),
               position=t.get("position", _vec3))
-    obj = _construct(ctx, Point, label, kw, t.bad)
+    obj = construct(ctx, Point, label, kw, t.bad)
     return obj if len(ctx.problems) == n0 else None
 
 
-def _orbit(v, ctx: _Ctx, path: str) -> OrbitSpec:
+def _orbit(v, ctx: Collector, path: str) -> OrbitSpec:
     if isinstance(v, str):
         if v == "none":                    # free flight
             return OrbitSpec(type="free")
         ctx.add(path, f"must be a table ([orbit]) or the string \"none\" (free flight), got string {v!r}")
-        raise _Reported
+        raise Reported
     t = _Table(ctx, v, path, ORBIT_KEYS)
     kind = t.get("type", _string, "kepler")
     if kind == "free":
@@ -636,7 +605,7 @@ def _orbit(v, ctx: _Ctx, path: str) -> OrbitSpec:
         for k in given:                    # refused, not ignored
             ctx.add(t.key(k), "does not apply in free flight (type = \"free\" has no orbit; it would be ignored)")
         if given or t.bad:
-            raise _Reported
+            raise Reported
         return OrbitSpec(type="free")
     kw = {k: t.get(k, _number, None) for k in ORBIT_SIZE_KEYS}
     kw["type"] = kind
@@ -648,22 +617,22 @@ def _orbit(v, ctx: _Ctx, path: str) -> OrbitSpec:
         bad.add("")  # "give exactly one of period, altitude, a"
     if bad & {"eccentricity", "body_radius"}:
         kw["body_radius"] = None  # no perigee check with a stand-in
-    obj = _construct(ctx, OrbitSpec, path, kw, bad)
+    obj = construct(ctx, OrbitSpec, path, kw, bad)
     if obj is None:
-        raise _Reported
+        raise Reported
     return obj
 
 
-def _initial(v, ctx: _Ctx, path: str) -> Initial:
+def _initial(v, ctx: Collector, path: str) -> Initial:
     t = _Table(ctx, v, path, Initial)
-    obj = _construct(ctx, Initial, path, {k: t.get(k, _number) for k in INITIAL_KEYS}, t.bad)
+    obj = construct(ctx, Initial, path, {k: t.get(k, _number) for k in INITIAL_KEYS}, t.bad)
     if obj is None:
-        raise _Reported
+        raise Reported
     return obj
 
 
 def _options(system_modes: bool = False):
-    def conv(v, ctx: _Ctx, path: str) -> Options:
+    def conv(v, ctx: Collector, path: str) -> Options:
         t = _Table(ctx, v, path, Options)
         kw = dict(stiffening=t.get("stiffening", _boolean, not system_modes),
                   gravity=t.get("gravity", _boolean), quadrature=t.get("quadrature", _integer))
@@ -671,9 +640,9 @@ def _options(system_modes: bool = False):
             ctx.add(t.key("stiffening"), "the system-mode method uses a linear displacement field: "
                     "set false or leave it out")
             t.bad.add("stiffening")
-        obj = _construct(ctx, Options, path, kw, t.bad)
+        obj = construct(ctx, Options, path, kw, t.bad)
         if obj is None:
-            raise _Reported
+            raise Reported
         return obj
     return conv
 
@@ -681,8 +650,8 @@ def _options(system_modes: bool = False):
 def _system_modes(file: str):
     base = None if file.startswith("<") else Path(file).parent
 
-    def conv(v, ctx: _Ctx, path: str) -> SystemModes:
-        from .stages import StageError, load_stage_model, stage_names
+    def conv(v, ctx: Collector, path: str) -> SystemModes:
+        from .stages import StageError, load_stage_model, stage_names  # lazy: imports the FE model (flexfmu.fem)
 
         t = _Table(ctx, v, path, SystemModes)
         stage = t.get("stage", _string, sub="_")
@@ -707,18 +676,18 @@ def _system_modes(file: str):
                     ctx.add(t.key("stage"), f"stage file {p.file or kw['stage']}: "
                             f"{p.key + ': ' if p.key else ''}{p.message}")
                 t.bad.add("stage")
-        obj = _construct(ctx, SystemModes, path, kw, t.bad)
+        obj = construct(ctx, SystemModes, path, kw, t.bad)
         if obj is None:
-            raise _Reported
+            raise Reported
         return obj
     return conv
 
 
-def _array_of_tables(ctx: _Ctx, top: _Table, key: str) -> list:
+def _array_of_tables(ctx: Collector, top: _Table, key: str) -> list:
     return top.array(key)          # [] if absent; not an array: reported, key bad
 
 
-def _tree_problems(ctx: _Ctx, members: list, points: list, wheels: list,
+def _tree_problems(ctx: Collector, members: list, points: list, wheels: list,
                    m_labels: list[str], p_labels: list[str], w_labels: list[str]) -> None:
     """The cross-member checks of :class:`Spacecraft` (model.tree_problems) on the raw tables,
     for a description whose sections did not all build (so Spacecraft cannot)."""
@@ -733,8 +702,12 @@ def _tree_problems(ctx: _Ctx, members: list, points: list, wheels: list,
                   m_labels, w_labels, p_labels)
 
 
-def _loads(ctx: _Ctx, raw: list) -> list:
+def _loads(ctx: Collector, raw: list) -> list:
     """The [[loads]] tables as flexfmu.loads.Load (problems under 'loads[i]'); bad ones left out."""
+    if not raw:
+        return []
+    from .loads import from_mapping as load_from_mapping  # lazy: the load descriptions, only for a craft with loads
+
     out = []
     for i, d in enumerate(raw):
         try:
@@ -744,11 +717,16 @@ def _loads(ctx: _Ctx, raw: list) -> list:
     return out
 
 
-def _env_loads(ctx: _Ctx, top: "_Table", table: str) -> list:
+def _env_loads(ctx: Collector, top: "_Table", table: str) -> list:
     """The [[environment]] / [[actuators]] tables as load descriptions (flexfmu.config.environment;
     problems under 'environment[i]' / 'actuators[i]'); bad ones left out."""
+    raw = _array_of_tables(ctx, top, table)
+    if not raw:
+        return []
+    from .environment import from_mapping as env_from_mapping  # lazy: the load kinds, only for a craft with loads
+
     out = []
-    for i, d in enumerate(_array_of_tables(ctx, top, table)):
+    for i, d in enumerate(raw):
         try:
             out.append(env_from_mapping(d, f"{table}[{i}]", table))
         except ConfigError as e:
@@ -756,10 +734,12 @@ def _env_loads(ctx: _Ctx, top: "_Table", table: str) -> list:
     return out
 
 
-def _control(ctx: _Ctx, top: "_Table"):
+def _control(ctx: Collector, top: "_Table"):
     """The [control] table as a flexfmu.config.control.ControlSpec (problems under 'control'); None without it."""
     if not top.has("control"):
         return None
+    from .control import control_from_mapping  # lazy: the control law's description, only with [control]
+
     try:
         return control_from_mapping(top.data["control"], "control")
     except ConfigError as e:
@@ -767,12 +747,14 @@ def _control(ctx: _Ctx, top: "_Table"):
         return None
 
 
-def _load_coordinates(ctx: _Ctx, spacecraft: Spacecraft) -> None:
+def _load_coordinates(ctx: Collector, spacecraft: Spacecraft) -> None:
     """Unknown coordinates of the loads (key 'loads[i].coordinate', with a did-you-mean): the
     coordinate names come from the description (config.members.coordinate_names, the names
     the built model gives them), checked only when a load names one."""
     if not any(ld.coordinate is not None for ld in spacecraft.loads):
         return
+    from .loads import check_coordinates  # lazy: the load descriptions, only for a craft with loads
+
     names = member_kinds.coordinate_names(spacecraft)
     try:
         check_coordinates(spacecraft.loads, names)
@@ -787,11 +769,11 @@ def _build_spacecraft(raw: Any, file: str, overrides: Optional[Mapping[str, Any]
     notes: list[tuple[str, str]] = []
     problems: list[Problem] = []
     if not isinstance(raw, dict):
-        raise ConfigError(Problem("", f"a description must be a table, got {_describe(raw)}", file))
+        raise ConfigError(Problem("", f"a description must be a table, got {describe(raw)}", file))
     if overrides:
         problems, notes = _apply_overrides(raw, overrides, file)
 
-    ctx = _Ctx()
+    ctx = Collector()
     top = _Table(ctx, raw, "", TOP_KEYS)
     default_name = "spacecraft" if file.startswith("<") else Path(file).stem
     name = top.get("name", _string, default_name)
@@ -811,9 +793,9 @@ def _build_spacecraft(raw: Any, file: str, overrides: Optional[Mapping[str, Any]
     raw_members = _array_of_tables(ctx, top, "members")
     raw_wheels = _array_of_tables(ctx, top, "wheels")
     raw_points = _array_of_tables(ctx, top, "points")
-    m_labels = [_label("members", i, m) for i, m in enumerate(raw_members)]
-    w_labels = [_label("wheels", i, w) for i, w in enumerate(raw_wheels)]
-    p_labels = [_label("points", i, p) for i, p in enumerate(raw_points)]
+    m_labels = [label("members", i, m) for i, m in enumerate(raw_members)]
+    w_labels = [label("wheels", i, w) for i, w in enumerate(raw_wheels)]
+    p_labels = [label("points", i, p) for i, p in enumerate(raw_points)]
     members = [_member(ctx, m, m_labels[i]) for i, m in enumerate(raw_members)]
     wheels = [_wheel(ctx, w, w_labels[i]) for i, w in enumerate(raw_wheels)]
     points = [_point(ctx, p, p_labels[i]) for i, p in enumerate(raw_points)]
@@ -854,8 +836,6 @@ def _build_spacecraft(raw: Any, file: str, overrides: Optional[Mapping[str, Any]
 
             ctx.problems.extend(Problem(relabel(p.key), p.message) for p in e.problems)
     else:
-        from .model import ORIENTATIONS
-
         if orientation is not None and orientation not in ORIENTATIONS:
             ctx.add("orientation", f"must be one of {ORIENTATIONS}, got {orientation!r}")
         _tree_problems(ctx, raw_members, raw_points, raw_wheels, m_labels, p_labels, w_labels)

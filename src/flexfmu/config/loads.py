@@ -23,6 +23,7 @@ evaluation (:mod:`flexfmu.loads.schedule`).
 """
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass
 from typing import Optional, Union
@@ -191,8 +192,6 @@ class Load:
 def check_coordinates(loads, names: list, where: str = "loads") -> None:
     """ConfigError, one problem per load (key ``{where}[i].coordinate``), for a coordinate
     that is not one of ``names`` (the model's generalized coordinates), with a did-you-mean."""
-    import difflib
-
     c = Collector()
     for i, ld in enumerate(loads):
         if ld.coordinate is not None and ld.coordinate not in names:

@@ -236,7 +236,7 @@ def coordinate_rows(sc) -> list[tuple]:
     :class:`flexfmu.dynamics.layout.Coordinate`): central beam, then each member (joint
     first, then its kind's directions in :data:`DIRECTIONS` order).  From the description
     alone, so the loader can check names against them without building the model."""
-    from .model import CENTRAL          # model.py imports this module
+    from .model import CENTRAL  # lazy: model.py imports this module
 
     rows: list[tuple] = []
     beam = sc.central.beam

@@ -18,12 +18,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Optional
 
-from ..orbit import MU_EARTH, R_EARTH
+import numpy as np
+
+from ..orbit import FREE_RADIUS, MU_EARTH, R_EARTH, FreeFlight, KeplerOrbit
 from . import members as member_kinds
 from ..problems import Collector, ConfigError
-from .control import ControlSpec
-from .environment import check_in as check_loads_in
-from .loads import Load
 
 CENTRAL = "Bc"
 MEMBER_TYPES = member_kinds.names()          # the built-in kinds; member_kinds.register adds others
@@ -159,8 +158,6 @@ class Distribution:
 
     def __call__(self, xi):
         """Value at length fractions ``xi`` (array-like)."""
-        import numpy as np
-
         if len(self.values) == 1:
             return np.full(np.shape(xi), self.values[0], dtype=float)
         return np.interp(xi, self.stations, self.values)
@@ -168,8 +165,6 @@ class Distribution:
     def mean(self) -> float:
         if len(self.values) == 1:
             return self.values[0]
-        import numpy as np
-
         trapezoid = getattr(np, "trapezoid", None) or np.trapz  # numpy < 2.0 has only trapz
         return float(trapezoid(self.values, self.stations))
 
@@ -534,8 +529,6 @@ class CentralBody:
         if not (isinstance(I, (tuple, list)) and len(I) == 6 and all(_finite(x) for x in I)):
             c.add("inertia", f"must be 6 finite numbers [Ixx, Iyy, Izz, Ixy, Ixz, Iyz], got {I!r}")
         else:
-            import numpy as np
-
             J = np.array([[I[0], -I[3], -I[4]], [-I[3], I[1], -I[5]], [-I[4], -I[5], I[2]]])
             ev = np.linalg.eigvalsh(J)
             if ev[0] < -1e-9 * max(1.0, abs(ev[-1])):
@@ -545,8 +538,6 @@ class CentralBody:
         c.raise_if_any()
 
     def inertia_matrix(self):
-        import numpy as np
-
         I = self.inertia
         return np.array([[I[0], -I[3], -I[4]], [-I[3], I[1], -I[5]], [-I[4], -I[5], I[2]]], dtype=float)
 
@@ -660,8 +651,6 @@ class OrbitSpec:
         """a [m] from whichever of period, altitude, a is given (free flight: the fixed
         distance flexfmu.orbit.FREE_RADIUS)."""
         if self.free:
-            from ..orbit import FREE_RADIUS
-
             return FREE_RADIUS
         if self.period is not None:
             x = self.period / (2 * math.pi)
@@ -671,8 +660,6 @@ class OrbitSpec:
         return self.a
 
     def to_orbit(self):
-        from ..orbit import FreeFlight, KeplerOrbit
-
         if self.free:
             return FreeFlight.inertial()
 
@@ -815,12 +802,18 @@ class Spacecraft:
 
     def __post_init__(self):
         c = Collector(self)
-        c.check(self.control is None or isinstance(self.control, ControlSpec), "control",
-                f"must be a flexfmu.config.control.ControlSpec or None, got {type(self.control).__name__}")
+        if self.control is not None:
+            from .control import ControlSpec  # lazy: the [control] description, only for a craft with one
+
+            c.check(isinstance(self.control, ControlSpec), "control",
+                    f"must be a flexfmu.config.control.ControlSpec or None, got {type(self.control).__name__}")
 
         object.__setattr__(self, "loads", tuple(self.loads))
-        for i, ld in enumerate(self.loads):
-            c.check(isinstance(ld, Load), f"loads[{i}]", f"must be a flexfmu.loads.Load, got {type(ld).__name__}")
+        if self.loads:
+            from .loads import Load  # lazy: the [[loads]] descriptions, only for a craft with loads
+
+            for i, ld in enumerate(self.loads):
+                c.check(isinstance(ld, Load), f"loads[{i}]", f"must be a flexfmu.loads.Load, got {type(ld).__name__}")
         c.check(self.orientation in ORIENTATIONS, "orientation",
                 f"must be one of {ORIENTATIONS}, got {self.orientation!r}")
         if self.system_modes is None:
@@ -865,6 +858,8 @@ class Spacecraft:
             elif p.member == CENTRAL or self._hangs_from_central(by_name[p.member], by_name):
                 self._on_elastic_line(c, f"points[{i}].position", p.member, p.position, by_name)
         if self.environment or self.actuators:      # environment and actuator loads (config.environment)
+            from .environment import check_in as check_loads_in  # lazy: the load kinds, only for a craft with loads
+
             object.__setattr__(self, "environment", tuple(self.environment))
             object.__setattr__(self, "actuators", tuple(self.actuators))
             check_loads_in(self, c)
@@ -904,7 +899,7 @@ class Spacecraft:
 
     def total_mass(self) -> float:
         if self.central is None:
-            from .stages import load_stage
+            from .stages import load_stage  # lazy: config.stages imports the FE model; only [system_modes]
 
             return _stage_mass(load_stage(self.system_modes.stage))
         beam = self.central.beam
@@ -913,8 +908,6 @@ class Spacecraft:
 
 
 def _stage_mass(structure) -> float:
-    import numpy as np
-
     total = sum(pm.mass for pm in structure.point_masses)
     pos = {n.label: np.asarray(n.position) for n in structure.nodes}
     for m in structure.members:

@@ -24,7 +24,6 @@ Pure Python (no dependency): it runs inside an FMU's embedded copy of the packag
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import numbers
 import re
@@ -45,7 +44,7 @@ __all__ = [
     "read_toml", "parse_toml",
     "parse_value", "override_text", "override_items", "dotted",
     "describe", "did_you_mean", "label", "join", "table_keys", "toml_key", "field_default", "REQUIRED",
-    "number", "integer", "boolean", "string", "numbers_", "vector", "choice", "any_value",
+    "number", "integer", "boolean", "string", "numbers_", "vector", "choice", "any_value", "is_real",
 ]
 
 
@@ -69,6 +68,8 @@ def describe(v: Any) -> str:
 
 def did_you_mean(name: str, known: Iterable[str], n: int = 3) -> str:
     """`` (did you mean 'x'?)`` for the closest known names, ``''`` if none is close."""
+    import difflib  # lazy: only a misspelt name's message needs it (flexfmu simulate's start-up)
+
     known = [str(k) for k in known]
     close = difflib.get_close_matches(name, known, n=n, cutoff=0.6)
     if not close:
@@ -102,15 +103,30 @@ class Reported(Exception):
 Conv = Callable[[Any], Any]
 
 
-def _is_real(v: Any) -> bool:
-    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+def is_real(v: Any, *, finite: bool = False) -> bool:
+    """Whether ``v`` is a real number: a :class:`numbers.Real` (int, float, numpy integer and
+    floating scalars, ``fractions.Fraction``) that is not a boolean (``true`` is no number in a
+    description file; numpy's ``bool_`` is no ``numbers.Real``).  Not a string, an array or a
+    ``decimal.Decimal``.  ``finite``: also not nan or +-inf, and convertible to a float (an int
+    beyond the float range, e.g. ``10**400`` - tomllib reads integers of any size - is not).
+    The one such check of the package (issue 15): every reader and checker calls it."""
+    if not isinstance(v, numbers.Real) or isinstance(v, bool):
+        return False
+    if not finite:
+        return True
+    try:
+        return math.isfinite(v)
+    except OverflowError:       # an int too large for a float
+        return False
 
 
 def number(*, positive: bool = False, non_negative: bool = False, allow_inf: bool = False) -> Conv:
     """A finite real (``allow_inf``: +inf too) -> float, optionally > 0 or >= 0."""
     def conv(v):
-        if not _is_real(v):
+        if not is_real(v):
             raise BadValue(f"must be a number, got {describe(v)}")
+        if isinstance(v, numbers.Integral) and not is_real(v, finite=True):     # float(v) would overflow
+            raise BadValue(f"must be a finite number (|x| < 1.8e308), got an integer of {len(str(abs(int(v))))} digits")
         x = float(v)
         if math.isnan(x) or (math.isinf(x) and not (allow_inf and x > 0)):
             raise BadValue(f"must be a finite number, got {v!r}")
@@ -170,7 +186,7 @@ def choice(options: Iterable[str]) -> Conv:
 
 def numbers_(v):
     """An array of finite numbers -> tuple of floats."""
-    if not isinstance(v, (list, tuple)) or not all(_is_real(x) and math.isfinite(x) for x in v):
+    if not isinstance(v, (list, tuple)) or not all(is_real(x, finite=True) for x in v):
         raise BadValue(f"must be an array of finite numbers, got {describe(v)}")
     return tuple(float(x) for x in v)
 
@@ -178,7 +194,7 @@ def numbers_(v):
 def vector(n: int, what: str = "", *, nonzero: bool = False) -> Conv:
     """An array of ``n`` finite numbers -> tuple of floats (``nonzero``: not all 0)."""
     def conv(v):
-        if not isinstance(v, (list, tuple)) or len(v) != n or not all(_is_real(x) and math.isfinite(x) for x in v):
+        if not isinstance(v, (list, tuple)) or len(v) != n or not all(is_real(x, finite=True) for x in v):
             raise BadValue(f"must be an array of {n} finite numbers{' ' + what if what else ''}, got {describe(v)}")
         out = tuple(float(x) for x in v)
         if nonzero and not any(out):

@@ -22,10 +22,10 @@ from typing import Optional, Union
 
 import numpy as np
 
-from ..fem.errors import FEMError
 from ..fem.plate import PlateStrip, chordwise_limit_hz, plate_strip_section
 from ..fem.sections import BeamSection
 from ..fem.structure import Member, Node, PointMass, Structure
+from ..problems import FEMError
 from .schema import (REQUIRED, BadValue, Builtins, Collector, ConfigError, Problem, Table, integer, label, number,
                      read_toml, string, table_keys, vector)
 
@@ -218,11 +218,6 @@ def _orth(axis) -> tuple:
     return tuple(trial - a * (a @ trial))
 
 
-def _fem_problems(p: Collector, key: str, e: FEMError) -> None:
-    for f, msg in e.problems:
-        p.add(f"{key}.{f}", msg)
-
-
 def _sections(p: Collector, top: Table) -> tuple[dict, dict]:
     """The built sections by name, and the raw ``[sections]`` table (names with problems too)."""
     raw_sections = top.data.get("sections", {})
@@ -238,7 +233,7 @@ def _sections(p: Collector, top: Table) -> tuple[dict, dict]:
             try:
                 sections[sname] = BeamSection(**kw)
             except FEMError as e:
-                _fem_problems(p, t.path, e)
+                p.extend(e, t.path)
     return sections, raw_sections
 
 
@@ -371,7 +366,7 @@ def stage_from_dict(data: dict, file: str = "<dict>", *, element_length: Optiona
         try:
             strip = PlateStrip(width=b, thickness=th, youngs_modulus=E, poisson_ratio=nu, density=rho)
         except FEMError as e:
-            _fem_problems(p, key, e)
+            p.extend(e, key)
             continue
         sec = plate_strip_section(strip)
         chordwise[gname] = chordwise_limit_hz(strip)
@@ -395,7 +390,7 @@ def stage_from_dict(data: dict, file: str = "<dict>", *, element_length: Optiona
         try:
             pm = PointMass(node, m, J, off)
         except FEMError as e:
-            _fem_problems(p, key, e)
+            p.extend(e, key)
             continue
         g = group(gname, key)
         g[1].append(len(masses))
@@ -407,7 +402,7 @@ def stage_from_dict(data: dict, file: str = "<dict>", *, element_length: Optiona
     try:
         structure = Structure(tuple(nodes), tuple(members), point_masses=tuple(masses))
     except FEMError as e:
-        raise StageError([Problem(f, msg, file) for f, msg in e.problems]) from None
+        raise StageError([Problem(q.key, q.message, file) for q in e.problems]) from None
     return Stage(name=name or Path(file).stem, description=description, file=file, element_length=h,
                  structure=structure, groups={k: (tuple(a), tuple(b)) for k, (a, b) in groups.items()},
                  chordwise_hz=chordwise)

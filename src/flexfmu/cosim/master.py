@@ -48,6 +48,7 @@ from typing import Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
+from ..config.schema import is_real
 from .connections import (Connection, ConnectionError_, Port, algebraic_loops, feedthrough, gauss_seidel_order,
                           validate)
 from .participants import Unit, UnitError
@@ -57,10 +58,6 @@ MAX_TICKS = 10 ** 8            # communication steps of one run: beyond, a run t
 FMI2_DISCARD = 2               # fmi2Status of a refused doStep (fmpy's FMICallException.status)
 _TUMBLE_MARK = "tumbling: "    # how flexfmu FMUs word a tumble discard (spacecraft_slave.py)
 _NUMERIC = ("Real", "Integer", "Boolean", "Enumeration")
-
-
-def _is_number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
 def _is_pow2(n) -> bool:
@@ -90,7 +87,7 @@ class StopCondition:
     verdict: str = "tumbled"
 
     def __post_init__(self):
-        if not (_is_number(self.limit) and math.isfinite(self.limit) and self.limit > 0):
+        if not (is_real(self.limit, finite=True) and self.limit > 0):
             raise ValueError(f"stop condition on {self.port}: limit must be a finite number > 0, got {self.limit!r}")
         if self.verdict not in STOP_VERDICTS:
             raise ValueError(f"stop condition on {self.port}: verdict must be one of {STOP_VERDICTS}, "
@@ -119,9 +116,9 @@ class Adaptive:
     def problems(rtol, atol, min_ticks, max_ticks, order=1) -> list[tuple[str, str]]:
         """(field, message) for every invalid setting (empty when all are valid)."""
         out = []
-        if not (_is_number(rtol) and math.isfinite(rtol) and 0 <= rtol < 1):
+        if not (is_real(rtol, finite=True) and 0 <= rtol < 1):
             out.append(("rtol", f"must be a number in [0, 1), got {rtol!r}"))
-        if not (_is_number(atol) and math.isfinite(atol) and atol >= 0):
+        if not (is_real(atol, finite=True) and atol >= 0):
             out.append(("atol", f"must be a finite number >= 0, got {atol!r}"))
         if not out and rtol == 0 and atol == 0:
             out.append(("rtol", "and atol are both 0: no step can meet a zero tolerance"))
@@ -301,7 +298,7 @@ class Master:
     def _time_problems(self, base_step, start_time, stop_time) -> list[str]:
         out = []
         for name, v in (("base_step", base_step), ("start_time", start_time), ("stop_time", stop_time)):
-            if not (_is_number(v) and math.isfinite(v)):
+            if not is_real(v, finite=True):
                 out.append(f"{name} must be a finite number [s], got {v!r}")
         if out:
             return out

@@ -9,10 +9,17 @@ master that reads and writes the same names every step pays one C call per list.
 """
 from __future__ import annotations
 
+import copy
 import itertools
 import os
+import shutil
+import tempfile
+import weakref
+from ctypes import byref, c_double, c_uint, c_void_p
 from dataclasses import dataclass
 from typing import Optional, Sequence
+
+from ..fmi.fmufile import FMUFileError, binary_platform, read_description
 
 
 class UnitError(RuntimeError):
@@ -90,8 +97,6 @@ def _log_callbacks(messages: list, limit: Optional[int] = 50):
     (never freed, so the proxy cannot dangle) and its own ``componentEnvironment``
     key, by which the callback finds the instance's message list."""
     global _LOGGER
-    from ctypes import byref, c_void_p
-
     from fmpy.fmi1 import calloc, free
     from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
                            fmi2CallbackLoggerTYPE)
@@ -125,9 +130,6 @@ class FMUUnit(Unit):
     :meth:`close`, at the latest when the unit is garbage or the process exits."""
 
     def __init__(self, name: str, path: str, unzip_dir: Optional[str] = None, logger=None):
-        import shutil
-        import weakref
-
         self.name = name
         self.path = str(path)
         self._fmu = None
@@ -184,8 +186,6 @@ class FMUUnit(Unit):
         return e
 
     def _description(self):
-        from ..fmi.fmufile import FMUFileError, read_description
-
         try:
             md = read_description(self.path, need_co_simulation=False)
         except FMUFileError as e:
@@ -195,9 +195,6 @@ class FMUUnit(Unit):
         return md
 
     def _extract(self) -> str:
-        import shutil
-        import tempfile
-
         from fmpy import extract
 
         d = tempfile.mkdtemp(prefix="flexfmu_fmu_")
@@ -292,8 +289,6 @@ class FMUUnit(Unit):
         return plan
 
     def _make_plan(self, names: tuple) -> tuple:
-        from ctypes import c_double, c_uint
-
         vrs, types = self._vrs(names)
         groups = []
         for typ in ("Real", "Integer", "Boolean", "String"):
@@ -382,8 +377,6 @@ def _fmi_call_exception(function: str, status: int) -> Exception:
 
 
 def _binary_platform() -> str:
-    from ..fmi.fmufile import binary_platform
-
     return binary_platform()[0]
 
 
@@ -434,13 +427,9 @@ class PythonUnit(Unit):
         raise NotImplementedError
 
     def get_state(self):
-        import copy
-
         return copy.deepcopy((self.values, self.memory, self.t))
 
     def set_state(self, state):
-        import copy
-
         self.values, self.memory, self.t = copy.deepcopy(state)
 
     def free_state(self, state):

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import csv
 import difflib
+import hashlib
 import io
 import json
 import math
@@ -48,6 +49,14 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from ..config import builtin_names, builtin_path, load_spacecraft, loads_spacecraft
+from ..config.loader import variant_toml
+from ..config.schema import is_real
+from ..fmi import build as fb
+from ..fmi.build import fmu_is_current, fmu_kind_of
+from ..fmi.native_build import NativeBuildError, build_native_fmu, native_fmu_is_current
+from ..fmi.native_small import build_native_controller_fmu, build_native_orbit_fmu, native_small_is_current
+from ..outdir import prepare_output, replacing
 from ..problems import ConfigError, Problem
 from ..exchange.results import check_format, table_of_master, write as write_results
 from ..plots.run import plot_run
@@ -91,9 +100,6 @@ def resolve_fmu(source: str, scenario_dir: Path, fmu_dir: Path, rebuild: bool = 
     (compiled C), ``"python"`` (pythonfmu) or None: native when a C compiler is present.
     ``spacecraft``: for ``controller``, the ``(fmu, overrides)`` of the spacecraft it measures
     (:func:`controlled_spacecraft`; default the built-in sfu)."""
-    from ..config import builtin_names
-    from ..fmi.build import fmu_kind_of
-
     kind = fmu_kind_of(kind)
     if overrides:
         return _variant(source, scenario_dir, fmu_dir, rebuild, overrides, kind)
@@ -121,20 +127,14 @@ def resolve_fmu(source: str, scenario_dir: Path, fmu_dir: Path, rebuild: bool = 
 def _build_spacecraft(source, out: Path, kind: str) -> Path:
     """A spacecraft FMU of ``kind`` from a built-in name or a TOML path into ``out``; a
     description the native build cannot take is a ConfigError that names ``--python``."""
-    from ..fmi import build as fb
-
     if kind == "python":
         return fb.build_spacecraft_fmu(source, out)
-    from ..fmi.native_build import build_native_fmu
-
     return _native(build_native_fmu, source, out)
 
 
 def _native(build, source, *args) -> Path:
     """``build(source, *args)``, a native FMU builder; its NativeBuildError (no compiler, a
     description the native FMU cannot take) as a ConfigError that names ``--python``."""
-    from ..fmi.native_build import NativeBuildError
-
     try:
         return build(source, *args)
     except NativeBuildError as e:
@@ -143,8 +143,6 @@ def _native(build, source, *args) -> Path:
 
 
 def _built_in_spacecraft(name: str, out: Path, rebuild: bool, kind: str) -> Path:
-    from ..config import builtin_path
-
     text = builtin_path(name).read_text(encoding="utf-8")
     target = out / f"{_ident_of(name)}.fmu"
     return target if _reusable(target, rebuild, _is_current(kind, "spacecraft", text)) \
@@ -152,15 +150,11 @@ def _built_in_spacecraft(name: str, out: Path, rebuild: bool, kind: str) -> Path
 
 
 def _built_in_orbit(out: Path, rebuild: bool, kind: str) -> Path:
-    from ..fmi import build as fb
-
     target = out / "orbit.fmu"
     if _reusable(target, rebuild, _is_current(kind, "orbit", None)):
         return target
     if kind == "python":
         return fb.build_orbit_fmu(out)
-    from ..fmi.native_small import build_native_orbit_fmu
-
     return _native(lambda _, folder: build_native_orbit_fmu(folder), "orbit", out)
 
 
@@ -168,9 +162,6 @@ def _controller(out: Path, scenario_dir: Path, fmu_dir: Path, rebuild: bool, kin
     """The controller FMU for the spacecraft ``(fmu, overrides)`` it measures: ``controller.fmu``
     for the built-in sfu, else ``<spacecraft>_controller.fmu`` (a variant's name for overrides);
     its LQR gain is designed on that spacecraft's linear model."""
-    from ..config import builtin_names, builtin_path, loads_spacecraft
-    from ..fmi import build as fb
-
     source, overrides = spacecraft
     given = Path(source) if Path(source).is_absolute() else scenario_dir / source
     if overrides:
@@ -192,30 +183,20 @@ def _controller(out: Path, scenario_dir: Path, fmu_dir: Path, rebuild: bool, kin
         return target
     if kind == "python":
         return fb.build_controller_fmu(out, path)
-    from ..fmi.native_small import build_native_controller_fmu
-
     return _native(lambda craft, folder: build_native_controller_fmu(folder, craft), path, out)
 
 
 def _ident_of(name: str) -> str:
-    from ..fmi.build import _ident
-
-    return _ident(name)
+    return fb._ident(name)
 
 
 def _is_current(kind: str, what: str, toml_text: Optional[str]) -> Callable[[Path], bool]:
     """The check that an existing FMU of ``kind`` (native or python) and ``what`` (spacecraft,
     orbit, controller) was built by these flexfmu sources from ``toml_text``."""
     if kind == "python":
-        from ..fmi.build import fmu_is_current
-
         return lambda target: fmu_is_current(target, toml_text)
     if what == "spacecraft":
-        from ..fmi.native_build import native_fmu_is_current
-
         return lambda target: native_fmu_is_current(target, toml_text)
-    from ..fmi.native_small import native_small_is_current
-
     return lambda target: native_small_is_current(target, what, toml_text)
 
 
@@ -234,11 +215,6 @@ def _reusable(target: Path, rebuild: bool, current: Callable[[Path], bool]) -> b
 def _variant_toml(source: str, scenario_dir: Path, fmu_dir: Path, overrides: dict) -> tuple[str, Path]:
     """(name, path) of the overridden description of the spacecraft ``source``, written to
     ``fmu_dir/variants/<name>.toml``; ``name`` is ``<source>_<hash of the overrides>``."""
-    import hashlib
-
-    from ..config import builtin_names
-    from ..config.loader import variant_toml
-
     base = source if source in builtin_names() else str(scenario_dir / source)
     if source not in builtin_names() and not Path(base).is_file():
         raise ConfigError(Problem("fmus", f"overrides need a spacecraft (built-in or .toml), got {source!r}"))
@@ -299,13 +275,11 @@ def orbit_period_of(scenario: Scenario) -> Optional[float]:
     """Orbit period [s] for stop_orbits and plots: the scenario's, else an orbit
     FMU's ``period`` parameter (when it is a number > 0; other values are reported
     by the parameter check), else the first built-in spacecraft's orbit."""
-    from ..config import builtin_names, load_spacecraft
-
     if scenario.orbit_period:
         return scenario.orbit_period
     for f in scenario.fmus:
         p = f.parameters.get("period") if f.fmu == "orbit" else None
-        if _is_real(p) and math.isfinite(p) and p > 0:
+        if is_real(p, finite=True) and p > 0:
             return float(p)
     for i, f in enumerate(scenario.fmus):
         if f.fmu in builtin_names():
@@ -315,10 +289,6 @@ def orbit_period_of(scenario: Scenario) -> Optional[float]:
                 raise ConfigError([Problem(f"fmus[{i}] ({f.name}).overrides" + (f": {p.key}" if p.key else ""),
                                            p.message, scenario.file) for p in e.problems]) from None
     return None
-
-
-def _is_real(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -331,7 +301,7 @@ def experiment_time(scenario: Scenario, stop_time=None, period: Optional[float] 
     MAX_TICKS steps) or a rate whose step is longer than the run."""
     file = scenario.file
     if stop_time is not None:
-        if not (_is_real(stop_time) and math.isfinite(stop_time) and stop_time > 0):
+        if not (is_real(stop_time, finite=True) and stop_time > 0):
             raise ConfigError(Problem("--stop-time", f"must be a finite number of seconds > 0, got {stop_time!r}"))
         T, where = float(stop_time), "--stop-time"
     elif scenario.stop_time is not None:
@@ -344,7 +314,7 @@ def experiment_time(scenario: Scenario, stop_time=None, period: Optional[float] 
         where = f"experiment.stop_orbits = {scenario.stop_orbits:g} orbits of {period:g} s"
     h = scenario.step
     problems = []
-    if not (_is_real(h) and math.isfinite(h) and h > 0):
+    if not (is_real(h, finite=True) and h > 0):
         problems.append(Problem("experiment.step", f"must be a finite number of seconds > 0, got {h!r}", file))
     elif not (math.isfinite(T) and T > 0):
         problems.append(Problem("experiment", f"the stop time {T!r} s ({where}) is not a finite time > 0", file))
@@ -375,7 +345,7 @@ def _value_problem(var, value) -> Optional[str]:
     """Why ``value`` cannot be the start value of the FMU variable ``var`` (None: it can)."""
     t = var.type
     if t == "Real":
-        ok = _is_real(value) and math.isfinite(value)
+        ok = is_real(value, finite=True)
     elif t in ("Integer", "Enumeration"):
         ok = isinstance(value, int) and not isinstance(value, bool)
     elif t == "Boolean":
@@ -388,7 +358,32 @@ def _value_problem(var, value) -> Optional[str]:
         return None
     kind = "a Boolean" if isinstance(value, bool) else f"a {type(value).__name__}"
     return (f"{var.name} is a {t} {var.causality}: give {_TYPE_WORDS[t]}"
-            + (" (finite)" if t == "Real" and _is_real(value) else "") + f", got {value!r} ({kind})")
+            + (" (finite)" if t == "Real" and is_real(value) else "") + f", got {value!r} ({kind})")
+
+
+#: causalities of the FMU variables that take a start value (a scenario's or a batch's parameters)
+START_VALUE_CAUSALITIES = ("parameter", "input", "calculatedParameter")
+
+
+def near_names(name: str, known, n: int = 3) -> str:
+    """``; did you mean a, b?`` for the names of ``known`` close to ``name`` (FMU variables),
+    ``''`` if none is close."""
+    near = difflib.get_close_matches(name, list(known), n=n)
+    return f"; did you mean {', '.join(near)}?" if near else ""
+
+
+def start_value_problem(instance: str, fmu_file: str, name: str, causality,
+                        allowed: tuple = START_VALUE_CAUSALITIES) -> Optional[str]:
+    """Why the variable ``name`` of ``instance`` (whose FMU file is ``fmu_file``) cannot take a
+    start value, ``causality`` mapping its FMU's variable names to their causalities; None:
+    its causality is one of ``allowed``.  Used by the run, the batch and the SSP export."""
+    c = causality.get(name)
+    if c is None:
+        return f"{instance} ({fmu_file}) has no variable {name!r}" + near_names(name, causality)
+    if c not in allowed:
+        article = "an" if c[:1].lower() in "aeiou" else "a"
+        return f"{name!r} is {article} {c}; only parameters and inputs take start values"
+    return None
 
 
 def _parameter_problems(scenario: Scenario, units: dict, paths: dict) -> list[Problem]:
@@ -397,20 +392,15 @@ def _parameter_problems(scenario: Scenario, units: dict, paths: dict) -> list[Pr
     out = []
     for i, f in enumerate(scenario.fmus):
         u = units[f.name]
+        causality = {n: v.causality for n, v in u.variables.items()}
         for k, value in f.parameters.items():
             key = f"fmus[{i}] ({f.name}).parameters.{k}"
-            v = u.variables.get(k)
-            if v is None:
-                near = difflib.get_close_matches(k, list(u.variables), n=3)
-                out.append(Problem(key, f"{f.name} ({paths[f.name].name}) has no variable {k!r}"
-                                        + (f"; did you mean {', '.join(near)}?" if near else ""), scenario.file))
-            elif v.causality not in ("parameter", "input") and v.causality != "calculatedParameter":
-                out.append(Problem(key, f"{k!r} is an {v.causality}; only parameters and inputs take start values",
-                                   scenario.file))
-            else:
-                why = _value_problem(v, value)
-                if why:
-                    out.append(Problem(key, f"{f.name}.{why}", scenario.file))
+            why = start_value_problem(f.name, paths[f.name].name, k, causality)
+            if why is None:
+                why = _value_problem(u.variables[k], value)
+                why = f"{f.name}.{why}" if why else None
+            if why:
+                out.append(Problem(key, why, scenario.file))
     return out
 
 
@@ -423,9 +413,8 @@ def _port_problems(scenario: Scenario, units: dict, record: list) -> list[Proble
         u = units.get(p.instance)
         v = u.variables.get(p.variable) if u is not None else None
         if v is None:
-            near = difflib.get_close_matches(p.variable, list(u.variables), n=3) if u is not None else []
-            out.append(Problem(key, f"no variable {text!r}" + (f"; did you mean {', '.join(near)}?" if near else ""),
-                               scenario.file))
+            near = near_names(p.variable, u.variables) if u is not None else ""
+            out.append(Problem(key, f"no variable {text!r}{near}", scenario.file))
         elif v.type not in ("Real", "Integer", "Boolean", "Enumeration"):
             out.append(Problem(key, f"{text!r} is a {v.type}; only numbers can be recorded or limited", scenario.file))
 
@@ -451,8 +440,6 @@ def run_scenario(scenario: Scenario, out_dir, fmu_dir="fmus", progress: Optional
     ``results_format`` (``--format``, :mod:`flexfmu.exchange.results`) adds that file.
     ``fmu_kind``: the built-in FMUs' kind, ``"native"``, ``"python"`` or None (native when a C
     compiler is present; :func:`resolve_fmu`)."""
-    from ..outdir import prepare_output
-
     _times(scenario, stop_time)                  # before the folder is touched
     with prepare_output(out_dir, kind="run", overwrite=overwrite) as out:
         return run_in_folder(scenario, out, fmu_dir, progress, rebuild, stop_time, plots,
@@ -783,7 +770,7 @@ def _finish(scenario: Scenario, master, out, T: float, period: Optional[float], 
     t, Y = master.recording.arrays()
     names = master.recording.names
     spath = out.record("summary.json")
-    _write_json(spath, summary)
+    write_json(spath, summary)
     if results_format:                 # --format: the recorded arrays with units and descriptions
         write_results(table_of_master(master, {"source": scenario.name, "kind": "run", "verdict": verdict}),
                       out.path, results_format, declare=out.record)
@@ -793,17 +780,20 @@ def _finish(scenario: Scenario, master, out, T: float, period: Optional[float], 
             plot_run(t, names, Y, out.path, scenario.name, period, declare=out.record, summary=summary,
                      scenario=scenario, source=scenario_text(scenario))
             if summary.get("plot_notes"):          # what the plots could not show, said in the summary
-                _write_json(spath, summary)
+                write_json(spath, summary)
         except KeyboardInterrupt:
             summary["plot_error"] = "interrupted while plotting"
             verdict, message = "interrupted", f"interrupted while plotting (results complete: {master.message})"
             summary["verdict"], summary["message"] = verdict, message
-            _write_json(spath, summary)
+            write_json(spath, summary)
         except Exception as e:                 # plots never cost the results
             summary["plot_error"] = f"{type(e).__name__}: {e}"
-            _write_json(spath, summary)
+            write_json(spath, summary)
     return RunSummary(verdict, message, out.path / "results.csv", summary, _structured(master.recording))
 
 
-def _write_json(path: Path, data: dict) -> None:
-    path.write_text(json.dumps(data, indent=2) + "\n")
+def write_json(path: Path, data: dict) -> None:
+    """``data`` as indented JSON at ``path``, atomically (a temporary file renamed over it):
+    a reader - a batch, a watcher - never sees half a summary."""
+    with replacing(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=2) + "\n")

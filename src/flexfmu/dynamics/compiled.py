@@ -9,6 +9,7 @@ integrates (flexfmu.propagate, flexfmu.simulate, the FMU slaves) imports flexfmu
 """
 from __future__ import annotations
 
+import importlib
 from typing import Callable, Optional
 
 ENGINES = ("auto", "c", "python")
@@ -23,8 +24,6 @@ PROVIDER = "flexfmu.native"
 def _load_provider() -> None:
     """Import :data:`PROVIDER` (it calls :func:`register`); nothing when it cannot be imported
     (then "auto" runs the Python equations and "c" says why)."""
-    import importlib
-
     try:
         importlib.import_module(PROVIDER)
     except ImportError:

@@ -40,12 +40,15 @@ class OutputSpec(NamedTuple):
 
 class Sample:
     """One instant of a model: time t [s], state x, theta_dot [rad/s], and for dynamic
-    groups the held inputs and n2 = mu / R^3 [1/s^2].  What several groups share (the
-    attitude, the equations of motion) is computed on first use and kept."""
+    groups the held inputs and n2 = mu / R^3 [1/s^2]; ``lengths`` (l, l_dot, l_ddot) of the
+    deploying members when not the profile at t (a one-sided limit at a deployment breakpoint,
+    flexfmu.propagate.lengths_one_sided).  What several groups share (the attitude, the
+    equations of motion) is computed on first use and kept."""
 
     def __init__(self, model: SystemModel, t: float, x: np.ndarray, theta_dot: float,
-                 inputs: Optional[Inputs] = None, n2: float = 0.0):
+                 inputs: Optional[Inputs] = None, n2: float = 0.0, lengths: Optional[tuple] = None):
         self.model, self.t, self.x, self.theta_dot, self.inputs, self.n2 = model, t, x, theta_dot, inputs, n2
+        self.lengths = lengths
         lay = model.layout
         self.w = x[lay.omega]
         self.p = x[lay.p]
@@ -71,7 +74,7 @@ class Sample:
         """:func:`flexfmu.dynamics.eom.evaluate` at this instant: (xdot, wdot, (kin, mt, A_c, oB, xO))."""
         if self.inputs is None:
             raise ValueError(f"Sample at t = {self.t!r} s: a dynamic output group needs the inputs")
-        return evaluate(self.model, self.t, self.x, self.inputs, self.theta_dot, self.n2)
+        return evaluate(self.model, self.t, self.x, self.inputs, self.theta_dot, self.n2, self.lengths)
 
 
 @dataclass(frozen=True)
@@ -146,7 +149,8 @@ def _length_specs(model):
 
 def _lengths(s: Sample) -> list:
     m = s.model
-    l_now = dict(zip([d.name for d in m.deploying], lengths_at(m, s.t)[0])) if m.deploying else {}
+    l = (s.lengths if s.lengths is not None else lengths_at(m, s.t))[0] if m.deploying else ()
+    l_now = dict(zip([d.name for d in m.deploying], l))
     return [l_now.get(name, L) for name, L in m.member_lengths.items() if name != "Bc"]
 
 
@@ -194,7 +198,7 @@ def _momentum_specs(model):
 def _momentum(s: Sample) -> list:
     m = s.model
     kin, mt = s.dynamics[2][:2]
-    inv = invariants(m, s.t, s.x, s.n2 if m.gravity else 0.0, kin=kin, mt=mt)
+    inv = invariants(m, s.t, s.x, s.n2 if m.gravity else 0.0, lengths=s.lengths, kin=kin, mt=mt)
     return [*inv.H_B, float(np.linalg.norm(inv.H_B)), inv.T, inv.U_el, inv.U_gg, inv.T + inv.U_el + inv.U_gg]
 
 
@@ -296,9 +300,9 @@ def evaluate_state_outputs(model: SystemModel, t: float, x: np.ndarray, theta_do
 
 
 def evaluate_outputs(model: SystemModel, t: float, x: np.ndarray, inputs: Inputs,
-                     theta_dot: float, n2: float) -> np.ndarray:
-    """All outputs at one instant, in :func:`output_names` order."""
-    return np.array(evaluate_groups(model, Sample(model, t, x, theta_dot, inputs, n2), groups()), float)
+                     theta_dot: float, n2: float, lengths: Optional[tuple] = None) -> np.ndarray:
+    """All outputs at one instant, in :func:`output_names` order (``lengths``: as :class:`Sample`)."""
+    return np.array(evaluate_groups(model, Sample(model, t, x, theta_dot, inputs, n2, lengths), groups()), float)
 
 
 def evaluate_extra(model: SystemModel, t: float, x: np.ndarray, inputs: Inputs,

@@ -104,9 +104,74 @@ def gauss01(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 @lru_cache(maxsize=None)
 def _gauss01(n: int) -> tuple[np.ndarray, np.ndarray]:
-    # cached: a build asks for the same few rules hundreds of times (leggauss is 1 ms)
-    x, w = np.polynomial.legendre.leggauss(n)
+    # cached: a build asks for the same few rules hundreds of times (a rule is ~0.5 ms)
+    x, w = leggauss(n)
     return 0.5 * (x + 1.0), 0.5 * w
+
+
+def leggauss(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre points and weights on [-1, 1] for ``n`` >= 1 points: the algorithm and
+    operations of numpy.polynomial.legendre.leggauss (numpy 2.4; equal to the last bit there),
+    without importing numpy.polynomial, ~3 ms of every process that builds a model.  The
+    eigenvalues of the symmetric companion matrix of P_n, one Newton step, weights
+    1 / (P_{n-1}(x) P_n'(x)) scaled to sum to 2, both symmetrised."""
+    n = int(n)
+    if n < 1:
+        raise ValueError(f"leggauss: n must be an integer >= 1, got {n}")
+    c = np.zeros(n + 1)
+    c[-1] = 1.0                                     # the Legendre series of P_n
+    if n == 1:
+        x = np.array([-c[0] / c[1]])
+    else:
+        scl = 1.0 / np.sqrt(2 * np.arange(n) + 1)
+        off = np.arange(1, n) * scl[:n - 1] * scl[1:n]
+        m = np.zeros((n, n))
+        m.reshape(-1)[1::n + 1] = off
+        m.reshape(-1)[n::n + 1] = off
+        x = np.linalg.eigvalsh(m)
+    dy = _legval(x, c)
+    df = _legval(x, _legder(c))
+    x = x - dy / df
+    fm = _legval(x, c[1:])
+    fm = fm / np.abs(fm).max()
+    df = df / np.abs(df).max()
+    w = 1 / (fm * df)
+    w = (w + w[::-1]) / 2
+    x = (x - x[::-1]) / 2
+    w = w * (2.0 / w.sum())
+    return x, w
+
+
+def _legval(x: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """sum_k c_k P_k(x) by Clenshaw's recurrence (numpy.polynomial.legendre.legval's operations)."""
+    if len(c) == 1:
+        return c[0] + 0 * x
+    if len(c) == 2:
+        return c[0] + c[1] * x
+    nd = len(c)
+    c0, c1 = c[-2], c[-1]
+    for i in range(3, len(c) + 1):
+        tmp = c0
+        nd = nd - 1
+        c0 = c[-i] - c1 * ((nd - 1) / nd)
+        c1 = tmp + c1 * x * ((2 * nd - 1) / nd)
+    return c0 + c1 * x
+
+
+def _legder(c: np.ndarray) -> np.ndarray:
+    """The Legendre series of the derivative of sum_k c_k P_k (numpy's legder, once)."""
+    c = np.array(c, dtype=float)
+    n = len(c) - 1
+    if n == 0:
+        return c[:1] * 0
+    der = np.empty(n)
+    for j in range(n, 2, -1):
+        der[j - 1] = (2 * j - 1) * c[j]
+        c[j - 2] += c[j]
+    if n > 1:
+        der[1] = 3 * c[2]
+    der[0] = c[1]
+    return der
 
 
 def points_for_order(order: int) -> int:
@@ -175,7 +240,7 @@ def fe_cantilever_shapes(mass_per_length, EI, count: int, elements: int = 60) ->
     admissible functions (component-mode synthesis with FE component modes)."""
     from scipy.linalg import eigh
 
-    from ..fem.elements import timoshenko_mass, timoshenko_stiffness
+    from ..fem.elements import timoshenko_mass, timoshenko_stiffness  # lazy: flexfmu.fem, only for non-uniform members
 
     x = np.linspace(0.0, 1.0, elements + 1)
     nd = 2 * (elements + 1)

@@ -23,14 +23,15 @@ points are re-weighted with the current length l(t) and carry the mass-flow
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
 
 from ..config import members as member_kinds
-from ..config.environment import aux_rows
-from ..config.model import CENTRAL, Member, Spacecraft
+from ..config.model import CENTRAL, Initial, Member, Options, OrbitSpec, Spacecraft, SystemModes
+from ..problems import ConfigError, Problem
 from .attitude import rot_z
 from .eig import generalized_eigh
 from .layout import AuxState, Coordinate, StateLayout
@@ -39,7 +40,8 @@ from . import shapes
 E1, E2, E3 = np.eye(3)
 
 
-@dataclass(frozen=True)
+# eq=False: array fields have no value equality (a generated == would raise), so compare by identity
+@dataclass(frozen=True, eq=False)
 class PointSet:
     """Quadrature points with fixed geometry: masses m [kg] (N,), rho0 [m] (N, 3),
     Phi (N, 3, n_u) and H (N, 3, n_u, n_u) (None: linear field) in B, over the
@@ -51,7 +53,7 @@ class PointSet:
     H: Optional[np.ndarray]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DeployingSet:
     """Points of deploying members at fixed length fractions xi.
 
@@ -73,7 +75,7 @@ class DeployingSet:
     ddG: Optional[np.ndarray]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DeployingMember:
     """A member of time-varying length on the rigid central body.
 
@@ -125,7 +127,7 @@ class DeployingMember:
         return pos, wts
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SystemModel:
     """Everything the right-hand side needs, in SI and in B."""
 
@@ -160,7 +162,7 @@ class SystemModel:
 
 
 # --------------------------------------------------------------------------- shapes
-@dataclass
+@dataclass(eq=False)
 class _Branch:
     """A straight elastic line: origin [m] and unit direction e_b in B, length L_b,
     and its shape functions (global index k, kind, order r, direction d in B, sign)."""
@@ -283,7 +285,7 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack(np.broadcast_arrays(a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
 
 
-@dataclass
+@dataclass(eq=False)
 class _Frame:
     """A member's root frame: origin o0 [m] and orientation C (member -> B) undeformed; the
     origin's first- and second-order shapes T (3, n_u), HT (3, n_u, n_u) and the frame's
@@ -349,10 +351,20 @@ def build(sc: Spacecraft) -> SystemModel:
         return _build_members(sc)
 
 
+def _aux_rows(sc: Spacecraft) -> tuple:
+    """The auxiliary-state rows of ``sc``'s environment and actuator loads
+    (flexfmu.config.environment.aux_rows); none for a craft without such loads."""
+    if not (getattr(sc, "environment", ()) or getattr(sc, "actuators", ())):
+        return ()
+    from ..config.environment import aux_rows  # lazy: the load kinds, only for a craft with loads
+
+    return aux_rows(sc)
+
+
 def _build_members(sc: Spacecraft) -> SystemModel:
     """build() of a central body with members (the component-mode method)."""
     coords = coordinates_of(sc)
-    aux = tuple(AuxState(*row) for row in aux_rows(sc))     # the loads' states (thermal lag, thruster delta-v)
+    aux = tuple(AuxState(*row) for row in _aux_rows(sc))    # the loads' states (thermal lag, thruster delta-v)
     layout = StateLayout(tuple(coords), tuple(w.name for w in sc.wheels), aux)
     n = layout.n
     stiff = sc.options.stiffening
@@ -558,8 +570,6 @@ def _check_finite(sc: Spacecraft, layout: StateLayout, **arrays) -> None:
     """ConfigError if an assembled array is not finite: every input is finite, so a
     property or length at the edge of double precision overflowed (e.g. EI / l^3
     with l = 1e-200 m).  Names the array and, for (n, n) matrices, the coordinates."""
-    from ..problems import ConfigError, Problem
-
     problems = []
     for what, a in arrays.items():
         a = np.asarray(a, float)
@@ -765,8 +775,6 @@ def build_system_modes(name: str, masses, positions, shapes, frequencies_hz, dam
     ``S1 .. Sm``; their unit is that of the shapes (metres of peak
     translation for the FE path, see flexfmu.fem.system).
     """
-    from ..config.model import Initial, Options, OrbitSpec, SystemModes
-
     m = np.asarray(masses, float)
     X = np.asarray(positions, float)
     S = np.asarray(shapes, float)
@@ -814,19 +822,16 @@ def build_system_modes(name: str, masses, positions, shapes, frequencies_hz, dam
     D = float(damping_ratio) * (w[:, None] + w[None, :]) * Mpp      # = diag(2 zeta omega) M_pp if diagonal
     coords = [Coordinate(f"S{k + 1}", "system", "system", k + 1) for k in range(nm)]
     if spacecraft is None:
-        import dataclasses
-
-        from ..config.model import Spacecraft as _Sc
-
         if options is not None and options.stiffening:
             options = dataclasses.replace(options, stiffening=False)     # linear field only
 
-        spacecraft = _Sc(name=name, central=None, wheels=tuple(wheels),
-                         orbit=orbit_spec if orbit_spec is not None else OrbitSpec(period=5400.0),
-                         initial=initial if initial is not None else Initial(),
-                         options=options if options is not None else Options(stiffening=False),
-                         system_modes=SystemModes(stage=name, count=nm, damping_ratio=float(damping_ratio), axes=axes),
-                         description=description)
+        spacecraft = Spacecraft(name=name, central=None, wheels=tuple(wheels),
+                                orbit=orbit_spec if orbit_spec is not None else OrbitSpec(period=5400.0),
+                                initial=initial if initial is not None else Initial(),
+                                options=options if options is not None else Options(stiffening=False),
+                                system_modes=SystemModes(stage=name, count=nm, damping_ratio=float(damping_ratio),
+                                                         axes=axes),
+                                description=description)
     opts = spacecraft.options
     wl = spacecraft.wheels
     layout = StateLayout(tuple(coords), tuple(w_.name for w_ in wl))
@@ -849,8 +854,8 @@ def build_from_stage(sc: Spacecraft) -> SystemModel:
     """The system-mode model of a spacecraft with ``[system_modes]``: the
     stage's lumped-mass FE modes (flexfmu.fem.system), the first ``count``
     elastic ones, each scaled to a peak nodal translation of 1 m."""
-    from ..config.stages import load_stage_model      # the stage file reader (fem.stages is its old name)
-    from ..fem.system import lumped_modes, point_set
+    from ..config.stages import load_stage_model  # lazy: the stage reader and the FE model, only for [system_modes]
+    from ..fem.system import lumped_modes, point_set  # lazy: the FE model (flexfmu.fem), only for [system_modes]
 
     spec = sc.system_modes
     st = load_stage_model(spec.stage, element_length=spec.element_length)

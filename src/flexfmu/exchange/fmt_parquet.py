@@ -6,14 +6,15 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
+from .fmt_h5 import MissingDependency
 from .table import TIME, TIME_DESCRIPTION, TIME_UNIT, ResultTable, Signal
 
 KEY = b"flexfmu"
 
 
 def require_pyarrow():
-    from .fmt_h5 import MissingDependency
-
     try:
         import pyarrow.parquet  # noqa: F401
     except ImportError:
@@ -40,7 +41,6 @@ def write(table: ResultTable, path: Path) -> Path:
 
 
 def read(path: Path) -> ResultTable:
-    import numpy as np
     import pyarrow.parquet as pq
 
     tab = pq.read_table(str(path))

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .matnames import matlab_names
+
 FORMATS = ("npz", "mat", "json")
 MATRICES = ("A", "B", "C", "D")
 NAMES = ("state_names", "input_names", "output_names")
@@ -30,12 +32,11 @@ def linear_units(model) -> tuple[list[str], list[str]]:
     """(state units, input units) in the order of :func:`flexfmu.dynamics.linear.state_names`
     and ``input_names``: rotations rad, translations m, and their rates; generalized
     forces N (translations) or N.m (rotations); wheel speeds rad/s, torques N.m."""
-    coords = model.layout.coordinates
-    rot = [c.angular for c in coords]
-    q = [c.unit for c in coords]
+    coords = model.layout.coordinates          # each says its units (dynamics.layout.Coordinate)
     wheels = model.layout.wheel_names
-    states = ["rad"] * 3 + q + ["rad/s"] * 3 + [u + "/s" for u in q] + ["rad/s"] * len(wheels)
-    inputs = ["N.m"] * 3 + ["N.m" if r else "N" for r in rot] + ["N.m"] * len(wheels)
+    states = (["rad"] * 3 + [c.unit for c in coords] + ["rad/s"] * 3 + [c.rate_unit for c in coords]
+              + ["rad/s"] * len(wheels))
+    inputs = ["N.m"] * 3 + [c.force_unit for c in coords] + ["N.m"] * len(wheels)
     return states, inputs
 
 
@@ -147,8 +148,6 @@ def as_control(d: dict):
     package).  python-control refuses '.' in signal names, so each name is given
     MATLAB-valid (``B1.z1`` -> ``B1_z1``, ``Q[B1.z1]`` -> ``Q_B1_z1_``, :mod:`.matnames`)."""
     import control
-
-    from .matnames import matlab_names
 
     return control.ss(d["A"], d["B"], d["C"], d["D"], states=matlab_names(d["state_names"]),
                       inputs=matlab_names(d["input_names"]), outputs=matlab_names(d["output_names"]))

@@ -31,11 +31,11 @@ def check_format(fmt, where: str = "--format") -> str:
     if fmt not in FORMATS:
         raise ValueError(f"{where} {fmt!r} is not one of {', '.join(FORMATS)}")
     if fmt == "h5":
-        from .fmt_h5 import require_h5py
+        from .fmt_h5 import require_h5py  # lazy: a writer loads when its format is asked for (flexfmu simulate's start stays lean)
 
         require_h5py()
     if fmt == "parquet":
-        from .fmt_parquet import require_pyarrow
+        from .fmt_parquet import require_pyarrow  # lazy: a writer loads when its format is asked for (flexfmu simulate's start stays lean)
 
         require_pyarrow()
     return fmt
@@ -67,7 +67,7 @@ def read(path) -> ResultTable:
 
 
 def _module(fmt: str):
-    from . import fmt_h5, fmt_mat, fmt_parquet
+    from . import fmt_h5, fmt_mat, fmt_parquet  # lazy: a writer loads when its format is asked for (flexfmu simulate's start stays lean)
 
     return {"csv": fmt_csv, "parquet": fmt_parquet, "mat": fmt_mat, "h5": fmt_h5}[fmt]
 

@@ -6,7 +6,8 @@ analysis.  SI units throughout.
 
 Modules (one job each):
 
-* :mod:`~flexfmu.fem.errors`    - :class:`FEMError` and validation helper
+* :mod:`~flexfmu.fem.errors`    - :class:`FEMError` and its collector ``Problems``
+  (defined in :mod:`flexfmu.problems`, the one Problem / ConfigError family)
 * :mod:`~flexfmu.fem.sections`  - :class:`BeamSection` resultants
 * :mod:`~flexfmu.fem.plate`     - equivalent-beam idealisation of a panel
 * :mod:`~flexfmu.fem.elements`  - element matrices (Timoshenko plane, frame,

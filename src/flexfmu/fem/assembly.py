@@ -26,9 +26,9 @@ from typing import Hashable
 import numpy as np
 import scipy.sparse as sp
 
+from ..problems import FEMError
 from .elements import frame_local_mass, frame_local_stiffness, frame_rotation, frame_transformation, \
     offset_point_mass_matrix, rigid_offset_transformation
-from .errors import FEMError
 from .structure import DOF_NAMES, Member, Node, PointMass, RigidLink, Structure, Support
 
 __all__ = [

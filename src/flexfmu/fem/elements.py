@@ -74,7 +74,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .errors import FEMError, Problems
+from ..problems import FEMError, Problems
 from .plate import PlateStrip, chordwise_limit_hz, plate_strip_section
 from .sections import BeamSection
 

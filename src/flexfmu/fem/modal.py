@@ -25,8 +25,11 @@ the last "gap" ``|omega_i| < rigid_ratio * |omega_{i+1}|`` (default
 rigid_ratio = 1e-3): every mode below the gap has a frequency less than
 rigid_ratio times that of the first elastic mode.  Numerical rigid-body
 eigenvalues are ~eps ||K|| / ||M|| and scatter in sign; ``omega`` reports
-sqrt(|lambda|).  For a reliable split ask for ``count`` at least the number
-of rigid-body modes (six for one free body).
+sqrt(|lambda|).  The solvers compute at least ``REFERENCE_MODES`` = 7 modes
+(six rigid-body modes of one free body and one elastic reference) whatever
+``count``, so that a small ``count`` on a free body still finds the gap: its
+modes are all classified rigid, not elastic.  A mechanism with more than six
+zero-frequency modes needs ``count`` at least that number.
 
 Units: eigenvalues lambda = omega^2 [rad^2/s^2], ``omega`` [rad/s],
 ``frequency_hz`` [Hz]; shapes in the units of the DOFs (m, rad) scaled by
@@ -43,13 +46,15 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .errors import FEMError, Problems
+from ..problems import FEMError, Problems
 
 __all__ = ["ModalResult", "modes", "modes_dense", "modes_sparse", "classify_rigid", "default_shift",
            "DENSE_LIMIT"]
 
 #: Models with at most this many DOFs are solved densely by :func:`modes`.
 DENSE_LIMIT = 600
+#: The fewest modes computed for the rigid/elastic split (module docstring).
+REFERENCE_MODES = 7
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,7 +223,7 @@ def modes_dense(K, M, count: int, *, rigid_ratio: float = 1e-3) -> ModalResult:
     definite.  O(n^3) cost; use for n up to a few thousand DOFs.
     """
     n = _check(K, M, count, rigid_ratio, "modes_dense")
-    m = min(count + 1, n)
+    m = min(max(count + 1, REFERENCE_MODES), n)
     Kd = K.toarray() if sp.issparse(K) else np.asarray(K, dtype=float)
     Md = M.toarray() if sp.issparse(M) else np.asarray(M, dtype=float)
     try:
@@ -248,7 +253,7 @@ def modes_sparse(K, M, count: int, *, sigma: float | None = None, rigid_ratio: f
     Ks = sp.csc_matrix(K, dtype=float)
     Ms = sp.csc_matrix(M, dtype=float)
     shift = default_shift(Ks, Ms) if sigma is None else float(sigma)
-    m = min(count + 1, n - 1)
+    m = min(max(count + 1, REFERENCE_MODES), n - 1)
     v0 = np.random.default_rng(seed).standard_normal(n)
     _, vec = spla.eigsh(Ks, k=m, M=Ms, sigma=shift, which="LM", v0=v0)
     return _finish(Ks.tocsr(), Ms.tocsr(), vec, count, rigid_ratio)

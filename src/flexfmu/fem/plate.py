@@ -48,7 +48,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .errors import Problems
+from ..problems import Problems
 from .sections import BeamSection
 
 __all__ = ["PlateStrip", "plate_strip_section", "chordwise_limit_hz"]
@@ -81,7 +81,7 @@ class PlateStrip:
         nu = p.number("poisson_ratio", self.poisson_ratio)
         if nu is not None and not (-1.0 < nu < 0.5):
             p.add("poisson_ratio", f"must satisfy -1 < nu < 0.5, got {nu!r}")
-        if not p.items and self.thickness > self.width:
+        if not p.problems and self.thickness > self.width:
             p.add("thickness", f"must not exceed width ({self.thickness!r} > {self.width!r})")
         p.raise_if_any()
 

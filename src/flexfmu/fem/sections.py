@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .errors import Problems
+from ..problems import Problems
 
 __all__ = ["BeamSection"]
 
@@ -49,7 +49,7 @@ class BeamSection:
     See the module docstring for the meaning and unit of every field.
     Validated at construction: rigidities must be > 0 and finite (the shear
     rigidities may be ``math.inf``); inertias must be >= 0 and finite.
-    Invalid input raises :class:`~flexfmu.fem.errors.FEMError` naming every
+    Invalid input raises :class:`~flexfmu.problems.FEMError` naming every
     offending field.
     """
 

@@ -15,8 +15,8 @@ from typing import Union
 
 import numpy as np
 
+from ..problems import Problems
 from .elements import _inertia_array
-from .errors import Problems
 from .sections import BeamSection
 
 __all__ = ["DOF_NAMES", "Node", "Member", "PointMass", "RigidLink", "Support", "Structure"]
@@ -89,7 +89,7 @@ class Member:
         if isinstance(self.n_elements, bool) or not isinstance(self.n_elements, (int, np.integer)) \
                 or self.n_elements < 1:
             p.add("n_elements", f"must be an integer >= 1, got {self.n_elements!r}")
-        if not p.items and self.node_i == self.node_j:
+        if not p.problems and self.node_i == self.node_j:
             p.add("node_j", f"must differ from node_i ({self.node_i!r})")
         p.raise_if_any()
         object.__setattr__(self, "orientation", v)
@@ -140,7 +140,7 @@ class RigidLink:
         p = Problems("RigidLink")
         _label_ok(p, "master", self.master)
         _label_ok(p, "slave", self.slave)
-        if not p.items and self.master == self.slave:
+        if not p.problems and self.master == self.slave:
             p.add("slave", f"must differ from master ({self.master!r})")
         p.raise_if_any()
 

@@ -35,9 +35,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from ..problems import FEMError
 from .assembly import AssembledSystem, _mesh, _scatter, assemble
 from .elements import frame_rotation, offset_point_mass_matrix
-from .errors import FEMError
 from .modal import classify_rigid, modes_sparse
 from .structure import Structure
 

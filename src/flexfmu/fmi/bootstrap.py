@@ -45,7 +45,7 @@ def _bootstrap_flexfmu(here: str) -> str:
     saved = list(sys.path)
     sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != here]
     try:
-        import flexfmu as mod                   # an installed flexfmu?
+        import flexfmu as mod  # lazy: the installed flexfmu, if any, looked up with the FMU's folder off sys.path
         if same(pkg_dir(mod)):
             return ""
         del sys.modules["flexfmu"]

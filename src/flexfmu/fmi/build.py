@@ -45,10 +45,22 @@ import tempfile
 import uuid
 import zipfile
 from contextlib import contextmanager, suppress
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Iterable, Optional, Union
 from xml.dom.minidom import parseString
 from xml.etree.ElementTree import Element, SubElement, fromstring, tostring
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX: no build lock (see _build_lock)
+    fcntl = None
+
+from .. import native
+from ..config import builtin_names, builtin_path, load_spacecraft, loads_spacecraft
+from ..loads.registry import refuse_in_fmu
+from ..native import build as native_build
+from .shim import install_status_shim
 
 HERE = Path(__file__).resolve().parent
 PACKAGE_DIR = HERE.parent                 # src/flexfmu
@@ -88,8 +100,6 @@ UNITS = {
 }
 
 def _native_files() -> tuple[str, ...]:
-    from ..native import build as native_build
-
     return (("native/__init__.py", "native/block.py", "native/build.py")
             + tuple(f"native/c/{f}" for f in native_build.SOURCES + native_build.HEADERS))
 
@@ -100,11 +110,12 @@ def _native_files() -> tuple[str, ...]:
 EMBEDDED = ("__init__.py", "config", "data", "dynamics", "fem", "orbit.py", "propagate.py",
             "problems.py",         # Problem / ConfigError / Collector (every checking layer imports them)
             "control.py",          # the controller slave's laws (flexfmu.control)
+            "loads",               # the load tables and the environment and actuator loads (config imports them)
             "fmi/__init__.py", "fmi/slavebase.py",
             "fmi/parameters.py", "fmi/model_equations.py",   # the spacecraft slave's tables and equations
+            "fmi/dependencies.py",                            # its output dependencies (measured at build)
+            "fmi/controller_law.py",                          # the controller slave's variables and law
             ) + _native_files()
-# the load tables (issue 10, another increment), imported by config/loader.py once they exist
-EMBEDDED += ("loads",) if (PACKAGE_DIR / "loads").is_dir() else ()
 
 BUILTIN_TEMPLATES = {"spacecraft": ("spacecraft_slave.py", "SpacecraftSlave"),
                      "orbit": ("orbit_slave.py", "OrbitSlave"),
@@ -248,9 +259,6 @@ def _stage_library(pkg: Path) -> None:
     when it was built from the same sources (the installed one, or the one compiled on first
     use into the user cache), else compiled here.  Raises RuntimeError when there is none and
     no compiler: an FMU without its library would run ~100x slower, so that is not silent."""
-    from .. import native
-    from ..native import build as native_build
-
     digest = native_build.source_hash(str(pkg / "native" / "c"))
     if digest != native_build.source_hash():
         raise RuntimeError(f"{pkg / 'native' / 'c'}: the staged C sources differ from {native_build.SRC_DIR}")
@@ -270,7 +278,7 @@ def _stage_library(pkg: Path) -> None:
 def source_fingerprint(kind: str, toml_text: Optional[str]) -> str:
     """sha256 of everything an FMU of ``kind`` is built from: the spacecraft TOML, the
     embedded package, the slave template and the builder (fmi/), and pythonfmu's version."""
-    from pythonfmu import __version__ as pfmu_version
+    from pythonfmu import __version__ as pfmu_version  # lazy: pythonfmu is optional (the native FMUs need none)
 
     h = hashlib.sha256(f"{kind}\0{pfmu_version}\0".encode())
     h.update((toml_text or "").encode() + b"\0")
@@ -344,9 +352,7 @@ def _build_lock(out: Path, fmu_name: str):
     """Exclusive lock (``fcntl.flock``) on ``out/.<fmu_name>.fmu.lock`` while an FMU is built:
     concurrent builds of one FMU into one folder take turns.  Without fcntl (Windows) no lock;
     the atomic replace still keeps readers from a half-written file."""
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX
+    if fcntl is None:  # pragma: no cover - not POSIX
         yield
         return
     with open(out / f".{fmu_name}.fmu.lock", "a+b") as f:
@@ -398,9 +404,8 @@ def _build(kind: str, module: str, out: Path, fmu_name: str, toml_text: Optional
     """Build ``out/<fmu_name>.fmu`` under the folder's build lock, written atomically; a build
     that waited for the lock while another process wrote a current FMU there reuses it."""
     try:
-        from importlib.metadata import version
         ff_version = version("flexfmu")
-    except Exception:  # noqa: BLE001
+    except PackageNotFoundError:          # a source tree without an installed distribution
         ff_version = "unknown"
 
     cls = _camel(module)
@@ -415,10 +420,8 @@ def _build(kind: str, module: str, out: Path, fmu_name: str, toml_text: Optional
 
 def _build_locked(kind: str, module: str, cls: str, dest: Path, toml_text: Optional[str], default_experiment: dict,
                   model_name: str, ff_version: str) -> Path:
-    from pythonfmu import __version__ as pfmu_version
-    from pythonfmu.builder import FmuBuilder
-
-    from .shim import install_status_shim
+    from pythonfmu import __version__ as pfmu_version  # lazy: pythonfmu is optional (the native FMUs need none)
+    from pythonfmu.builder import FmuBuilder  # lazy: as above
 
     path_before = list(sys.path)
     with tempfile.TemporaryDirectory(prefix="flexfmu_build_") as td:
@@ -458,8 +461,6 @@ def _build_locked(kind: str, module: str, cls: str, dest: Path, toml_text: Optio
 
 def build_spacecraft_fmu(source: Union[str, Path], out: Union[str, Path] = "fmus") -> Path:
     """One spacecraft FMU from a built-in name or a TOML path -> ``out/<name>.fmu``."""
-    from ..config import builtin_names, builtin_path, load_spacecraft, loads_spacecraft
-
     src = str(source)
     load_spacecraft(src)                       # ConfigError (unknown name, missing file, invalid) before building
     path = builtin_path(src) if src in builtin_names() else Path(src)
@@ -468,8 +469,6 @@ def build_spacecraft_fmu(source: Union[str, Path], out: Union[str, Path] = "fmus
     if sc.name == "spacecraft" and src not in builtin_names():
         text = f'name = "{Path(path).stem}"\n' + text if not re.search(r"^name\s*=", text, re.M) else text
         sc = loads_spacecraft(text, file=str(path))
-    from ..loads.registry import refuse_in_fmu
-
     refuse_in_fmu(sc, str(path))                         # load schedules (on): not in FMUs
     ident = _ident(sc.name)
     deploying = [m for m in sc.members if m.deploy is not None]
@@ -487,8 +486,6 @@ def build_orbit_fmu(out: Union[str, Path] = "fmus") -> Path:
 def build_controller_fmu(out: Union[str, Path] = "fmus", spacecraft: Union[str, Path] = "sfu") -> Path:
     """The attitude controller FMU for a spacecraft -> ``out/controller.fmu`` (built-in ``sfu``,
     the default) or ``out/<name>_controller.fmu``."""
-    from ..config import builtin_names, builtin_path, load_spacecraft
-
     src = str(spacecraft)
     sc = load_spacecraft(src)
     path = builtin_path(src) if src in builtin_names() else Path(src)
@@ -508,11 +505,9 @@ def default_fmu_kind() -> str:
     present (``$CC``, cc, gcc or clang), else ``"python"`` (pythonfmu), said once per process on
     stderr: the pythonfmu FMUs need Python at run time and are ~50x slower per step."""
     global _warned_no_compiler
-    from ..native import build as core_build
-
     try:
-        cc = core_build.find_compiler()
-    except core_build.CompileError as e:     # $CC names no compiler: said, not hidden behind a fallback
+        cc = native_build.find_compiler()
+    except native_build.CompileError as e:     # $CC names no compiler: said, not hidden behind a fallback
         raise ValueError(f"native FMUs need a C compiler: {e}") from None
     if cc is not None:
         return "native"
@@ -537,8 +532,6 @@ def build_fmus(spacecraft: Optional[Iterable[Union[str, Path]]] = None, out: Uni
                orbit: bool = True, controller: bool = True) -> list[Path]:
     """FMUs of the given spacecraft (default: every built-in configuration), the orbit FMU and
     the controller FMU ``controller.fmu`` (for ``sfu``, when it is among them)."""
-    from ..config import builtin_names
-
     names = list(spacecraft) if spacecraft else builtin_names()
     paths = [build_spacecraft_fmu(s, out) for s in names]
     if orbit:

@@ -13,6 +13,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from .build import build_controller_fmu, build_orbit_fmu, build_spacecraft_fmu
+
 BEGIN = "<!-- BEGIN GENERATED VARIABLES -->"
 END = "<!-- END GENERATED VARIABLES -->"
 
@@ -74,8 +76,6 @@ def _replace(doc: Path, body: str) -> None:
 
 
 def regenerate_readme(readme: Path) -> None:
-    from .build import build_controller_fmu, build_orbit_fmu, build_spacecraft_fmu
-
     with tempfile.TemporaryDirectory() as td:
         paths = [build_spacecraft_fmu("sfu", td), build_spacecraft_fmu("pmc", td), build_orbit_fmu(td),
                  build_controller_fmu(td)]
@@ -83,8 +83,6 @@ def regenerate_readme(readme: Path) -> None:
 
 
 def regenerate(doc: Path) -> None:
-    from .build import build_controller_fmu, build_orbit_fmu, build_spacecraft_fmu
-
     text = doc.read_text(encoding="utf-8")
     if BEGIN not in text or END not in text:
         raise SystemExit(f"{doc}: markers {BEGIN} / {END} not found")

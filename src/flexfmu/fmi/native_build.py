@@ -12,9 +12,10 @@ instantiates that slave and takes its variable table (names, value references, c
 variability, units, descriptions, start values) and its initial dependencies, so that both
 kinds of FMU have the same variables, parameters and ``<ModelStructure>`` outputs.  Model
 exchange adds one local variable per continuous state (``state.q0``, ``state.omega_x``,
-``state.<coordinate>``, ``state.<coordinate>_rate``, ``state.<wheel>.speed``) and its
-derivative (``der(state.q0)``, ...), appended after the slave's value references, and one
-event indicator (the tumble limit).
+``state.<coordinate>``, ``state.<coordinate>_rate``, ``state.<wheel>.speed``, the loads'
+auxiliary states ``state.<load>.<state>``: a thermal lag's ``kappa_x/y/z``, a thruster's
+``dv_x/y/z``) and its derivative (``der(state.q0)``, ...), appended after the slave's value
+references, and one event indicator (the tumble limit).
 
 Parameters without Python: the wrapper applies at ``fmi2ExitInitializationMode``
 
@@ -26,7 +27,9 @@ Parameters without Python: the wrapper applies at ``fmi2ExitInitializationMode``
   the block's deploying-member rows, breakpoints and velocity jumps recomputed in C;
 * the modal damping ratios: the damping matrices are linear in each ratio, so the builder
   stores per ratio the block entries it changes per unit (checked linear likewise);
-* ``rtol`` and ``tumble_limit`` (tunable).
+* ``rtol`` and ``tumble_limit`` (tunable);
+* the loads' auxiliary states: each a constant, or the load's state at rest solved from the
+  compiled derivative at t0 with the current inputs (:func:`_aux_starts`).
 
 Structural parameters are fixed at build time: ``stiffening`` (it changes the point tables)
 accepts only the value built with (rebuild with ``overrides={"options.stiffening": False}``),
@@ -55,6 +58,7 @@ import tempfile
 import uuid
 import zipfile
 from dataclasses import dataclass
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any, Mapping, Optional, Union
 from xml.dom.minidom import parseString
@@ -62,9 +66,23 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 
 import numpy as np
 
+from .. import native
+from ..config import CENTRAL, builtin_names, builtin_path, load_spacecraft, loads_spacecraft
+from ..config.loader import variant_toml
+from ..config.model import MAX_TIP_FRACTION
+from ..dynamics.eom import Inputs, derivative
+from ..dynamics.outputs import core_output_specs, needs_dynamics
+from ..dynamics.structure import build
+from ..loads import registry
+from ..loads.native import NativeLoads, _lib
+from ..loads.table import Load
+from ..native import Core, pack
 from ..native import build as core_build
+from ..propagate import absolute_tolerances, initial_state
+from . import native_md3
 from .build import BUILD_INFO, UNITS, _build_lock, _ident, _write_atomically, read_build_info
 from .build import _units_xml as _unit_definitions
+from .parameters import spacecraft_inputs, spacecraft_parameters
 
 HERE = Path(__file__).resolve().parent
 PACKAGE_DIR = HERE.parent
@@ -94,8 +112,12 @@ FINGERPRINTED = ("config", "data", "dynamics", "fem", "native", "loads", "fmi/sp
                  "fmi/parameters.py", "fmi/model_equations.py",
                  "fmi/native_build.py", "fmi/native_md3.py", "fmi/build.py", "simulate.py", "orbit.py")
 # units the states and derivatives add to the slave's
-EXTRA_UNITS = {"1/s": ({"s": -1}, 1.0, [])}
-DERIVATIVE_UNIT = {None: "1/s", "1": "1/s", "rad": "rad/s", "rad/s": "rad/s2", "m": "m/s", "m/s": "m/s2"}
+EXTRA_UNITS = {"1/s": ({"s": -1}, 1.0, []), "1/(m.s)": ({"m": -1, "s": -1}, 1.0, [])}
+DERIVATIVE_UNIT = {None: "1/s", "1": "1/s", "rad": "rad/s", "rad/s": "rad/s2", "m": "m/s", "m/s": "m/s2",
+                   "1/m": "1/(m.s)"}
+# how the FMU starts a load's auxiliary state (ffm.h FFM_AUX_*, _aux_starts)
+AUX_VALUE, AUX_REST = "FFM_AUX_VALUE", "FFM_AUX_REST"
+AUX_REST_TOLERANCE = 1e-9   # |x_dot| at the load's initial value, per unit slope x state scale: "at rest"
 LOG_CATEGORIES = (
     ("logEvents", "time events (deployment breakpoints, velocity jumps) and state events (tumble limit)"),
     ("logStatusWarning", "messages with fmi2Warning status"),
@@ -117,9 +139,6 @@ class NativeBuildError(RuntimeError):
 def _source_text(spacecraft: Union[str, Path], overrides: Optional[Mapping[str, Any]], name: Optional[str]):
     """(TOML text, file label, Spacecraft) of a built-in name or TOML path, with ``overrides``
     applied (a variant renamed ``name``, default the spacecraft's own name)."""
-    from ..config import builtin_names, builtin_path, load_spacecraft, loads_spacecraft
-    from ..config.loader import variant_toml
-
     src = str(spacecraft)
     sc = load_spacecraft(src, overrides=overrides)      # ConfigError (unknown name, missing file, invalid) first
     path = builtin_path(src) if src in builtin_names() else Path(src)
@@ -131,15 +150,14 @@ def _source_text(spacecraft: Union[str, Path], overrides: Optional[Mapping[str, 
     if sc.name == "spacecraft" and src not in builtin_names() and not re.search(r"^name\s*=", text, re.M):
         text = f'name = "{Path(path).stem}"\n' + text         # the pythonfmu builder's rule
         sc = loads_spacecraft(text, file=str(path))
-    from ..loads.registry import refuse_in_fmu
-
-    refuse_in_fmu(sc, str(path))                         # load schedules (on): not in FMUs
+    # a load's schedule (on) is not in FMUs; its auxiliary states are states of this FMU (_aux_starts)
+    registry.refuse_in_fmu(sc, str(path))
     return text, str(path), sc
 
 
 def _slave(text: str, work: Path):
     """The pythonfmu slave of ``text``, initialized: the authority on the variables."""
-    from . import spacecraft_slave
+    from . import spacecraft_slave  # lazy: it imports pythonfmu (heavy, optional) and runs the FMU bootstrap
 
     res = work / "slave" / "resources"          # its parent holds no modelDescription.xml
     res.mkdir(parents=True)
@@ -175,14 +193,13 @@ class _Tables:
     block: Any                      # flexfmu.native.Block
     loads: tuple                    # (fl iv, fl dv, n load inputs, fp_orbit constants): _loads_data
     tables: tuple                   # (tables, doubles, break times) of the [[loads]] time tables: _table_data
+    aux_starts: list                # per auxiliary state of the loads: (FFM_AUX_*, value): _aux_starts
 
 
 def _input_roles(model, slave_vars, env=None) -> list:
     """(name, role, index, start, nominal) of the slave's inputs, in value-reference order: the roles
     of the one input table (flexfmu.fmi.parameters.spacecraft_inputs; ``env``: the model's loads,
     whose inputs are FFM_IN_LOAD)."""
-    from .parameters import spacecraft_inputs
-
     table = {i.name: i for i in spacecraft_inputs(model, env)}
     floor = {"FFM_IN_THETA_DOT": 1e-3, "FFM_IN_N2": 1e-6, "FFM_IN_LOAD": 1.0}   # nominal of a zero start
     out = []
@@ -200,8 +217,6 @@ def _param_roles(model, slave_vars, damp_names, env=None) -> list:
     """(name, type, tunable, role, index, start, check) of the slave's parameters, in value-reference
     order: the roles of the one parameter table (flexfmu.fmi.parameters.spacecraft_parameters;
     ``env``: the model's loads, whose parameters are FFM_PAR_LOAD at their loads-data offset)."""
-    from .parameters import spacecraft_parameters
-
     table = {p.name: p for p in spacecraft_parameters(model, env)}
     damp = {f"{name}.damping_ratio": g for g, name in enumerate(damp_names)}
     out = []
@@ -219,14 +234,13 @@ def _param_roles(model, slave_vars, damp_names, env=None) -> list:
 
 def _state_variables(model, first_vr: int) -> tuple[list, list]:
     """(state variable dicts, derivative variable dicts) of model exchange, value references from first_vr."""
-    from ..dynamics.outputs import core_output_specs
-
     spec = {s.name: s for s in core_output_specs(model)}
     lay = model.layout
     rows = [(f"q{i}", spec[f"q{i}"]) for i in range(4)] + [(f"omega_{a}", spec[f"omega_{a}"]) for a in "xyz"]
     rows += [(c.name, spec[c.name]) for c in lay.coordinates] + [(f"{c.name}_rate", spec[f"{c.name}_rate"])
                                                                  for c in lay.coordinates]
     rows += [(f"{w}.speed", spec[f"{w}.speed"]) for w in lay.wheel_names]
+    rows += [(a.name, spec[a.name]) for a in lay.aux_states]       # the loads' states (thermal lag, delta-v)
     if len(rows) != lay.size:
         raise NativeBuildError(f"{len(rows)} state names for a state of {lay.size}")
     velocity = set(range(4, 7)) | set(range(7 + lay.n, 7 + 2 * lay.n))        # what a velocity jump changes
@@ -239,6 +253,9 @@ def _state_variables(model, first_vr: int) -> tuple[list, list]:
                            description=f"continuous state (model exchange): {s.description}"))
     for i, (name, s) in enumerate(rows):
         unit = None if s.unit == "1" else s.unit
+        if unit not in DERIVATIVE_UNIT:
+            raise NativeBuildError(f"state {name!r} has the unit {unit!r}, whose time derivative has no unit here "
+                                   f"(flexfmu.fmi.native_build.DERIVATIVE_UNIT: {sorted(map(str, DERIVATIVE_UNIT))})")
         derivs.append(dict(name=f"der(state.{name})", valueReference=first_vr + lay.size + i, type="Real",
                            causality="local", variability="continuous", initial="calculated", start=None,
                            unit=DERIVATIVE_UNIT[unit], derivative_of=f"state.{name}",
@@ -249,7 +266,8 @@ def _state_variables(model, first_vr: int) -> tuple[list, list]:
 def _nominals(model, theta_dot: float) -> np.ndarray:
     """Typical magnitudes of the state (fmi2GetNominalsOfContinuousStates: CVode's absolute
     tolerance is rtol times these): quaternion 1, rates the orbital rate, elastic coordinates
-    1 cm (or 0.01 rad) and their rates 1 mm/s, wheel speeds 1 rad/s or their initial value."""
+    1 cm (or 0.01 rad) and their rates 1 mm/s, wheel speeds 1 rad/s or their initial value,
+    the loads' auxiliary states their declared size (AuxState.scale: kappa0 [1/m], 1 mm/s)."""
     lay = model.layout
     nom = np.ones(lay.size)
     nom[lay.omega] = abs(theta_dot) or 1e-3
@@ -257,7 +275,64 @@ def _nominals(model, theta_dot: float) -> np.ndarray:
     nom[lay.p_dot] = 1e-3
     speeds = [abs(w.speed) for w in model.spacecraft.wheels]
     nom[lay.wheels] = [max(1.0, s) for s in speeds]
+    nom[lay.aux] = [a.scale for a in lay.aux_states]
     return nom
+
+
+def _aux_probes(model, orbit) -> list:
+    """(t [s], x) where :func:`_aux_starts` asks the loads for their initial states: the built
+    start, and two other attitudes at a third and two thirds of the orbit (never all in eclipse)."""
+    lay = model.layout
+    period = getattr(orbit, "period", math.inf)
+    dt = period / 3 if math.isfinite(period) and period > 0 else 100.0
+    rng = np.random.default_rng(3)
+    x0 = initial_state(model, orbit)
+    probes = [(0.0, x0)]
+    for k in (1, 2):
+        x = x0.copy()
+        q = np.array([1.0, *(0.4 * rng.standard_normal(3))])
+        x[lay.quaternion] = q / np.linalg.norm(q)
+        probes.append((k * dt, x))
+    return probes
+
+
+def _aux_starts(model, env, orbit) -> list:
+    """Per auxiliary state of the loads (layout order), how the FMU starts it at initialization,
+    measured from the loads' own initial values (flexfmu.loads.registry aux_initial, as
+    flexfmu.propagate.initial_state) at :func:`_aux_probes`:
+
+    * (FFM_AUX_REST, 0): the load's state at rest, where its own derivative vanishes (a thermal lag
+      from the quasi-static curvature, which depends on the attitude, the Sun input and the orbit):
+      the FMU solves x_dot = 0 for it with the compiled derivative at t0 and the inputs then;
+    * (FFM_AUX_VALUE, v): an initial value v that does not depend on the state or time (a thruster's
+      delta-v 0, a thermal lag's ``initial_curvature``).
+
+    NativeBuildError names the state whose initial value is neither."""
+    lay = model.layout
+    if not lay.n_aux:
+        return []
+    probes = _aux_probes(model, orbit)
+    starts = [env.aux_initial(x, orbit, t) for t, x in probes]
+    out = []
+    for j, a in enumerate(lay.aux_states):
+        values = [float(st[j]) for st in starts]
+        at_rest = True
+        for (t, x), st in zip(probes, starts):
+            xr = x.copy()
+            xr[lay.aux] = st
+            f0 = env.aux_derivative(t, xr, orbit)[j]
+            xr[lay.aux.start + j] += a.scale
+            slope = env.aux_derivative(t, xr, orbit)[j] - f0
+            at_rest &= bool(slope != 0.0 and abs(f0) <= AUX_REST_TOLERANCE * abs(slope))
+        if at_rest:
+            out.append((AUX_REST, 0.0))
+        elif all(v == values[0] for v in values):
+            out.append((AUX_VALUE, values[0]))
+        else:
+            raise NativeBuildError(f"the initial value of the load state {a.name!r} ({values}) depends on the "
+                                   "attitude or time and is not the load's state at rest: the native FMU cannot start "
+                                   "it (flexfmu.fmi.native_build._aux_starts)")
+    return out
 
 
 def _tip_override_keys(slave) -> dict:
@@ -267,17 +342,12 @@ def _tip_override_keys(slave) -> dict:
 
 
 def _member_config(sc, member: str):
-    from ..config import CENTRAL
-
     return sc.central.beam if member == CENTRAL else sc.member(member)
 
 
 def _tip_tables(text, file, sc, model, slave):
     """Per tip parameter: (has_shape, deploy index, bound length, bound words) and its shape
     d p0 / d tip (n,), from variant builds with every tip at 0, TIP_PROBE and 2 TIP_PROBE."""
-    from ..config import CENTRAL, loads_spacecraft
-    from ..dynamics.structure import build
-
     keys = _tip_override_keys(slave)
     names = [f"{t}0" for t in model.tips]
     dep_index = {dm.name: d for d, dm in enumerate(model.deploying)}
@@ -325,10 +395,6 @@ def _damped_members(slave_vars) -> list:
 def _damping_patches(text, file, model, block, damp_names):
     """Per damping ratio: the block entries it changes, per unit ratio (damp_first, patches),
     from variant builds with every ratio at 0, ZETA_PROBE and ZETA_PROBE / 2."""
-    from ..config import loads_spacecraft
-    from ..dynamics.structure import build
-    from ..native import pack
-
     if not damp_names:
         return [0], []
     dv = {}
@@ -352,8 +418,6 @@ def _damping_patches(text, file, model, block, damp_names):
     member_of = [c.member for c in model.layout.coordinates]
     for i in range(n * n):
         owner[h["off_D"] + i] = member_of[i // n]
-    from .. import native
-
     dep_fields = native.block.DEP_FIELDS
     for d, dm in enumerate(model.deploying):
         row = block.iv[h["off_deps_i"] + d * len(dep_fields): h["off_deps_i"] + (d + 1) * len(dep_fields)]
@@ -375,8 +439,6 @@ def _derivative_dependencies(model, inputs, env=None, orbit=None) -> list:
     """Per state derivative: the state indices and input indices it depends on, found by
     perturbing each at two generic states (mid-deployment when members deploy).  With loads
     (``env`` on ``orbit``) the compiled core evaluates the derivatives (the loads are in C only)."""
-    from ..dynamics.eom import Inputs, derivative
-
     lay = model.layout
     rng = np.random.default_rng(7)
     t = 0.0
@@ -413,9 +475,6 @@ def _derivative_dependencies(model, inputs, env=None, orbit=None) -> list:
 
     core = loads = None
     if env is not None:
-        from ..loads.native import NativeLoads
-        from ..native import Core
-
         core, loads = Core(model), NativeLoads(env, orbit)
         loads.attach(core)
         theta, _, _, R, _ = orbit.state_scalar(t)
@@ -440,11 +499,6 @@ def _derivative_dependencies(model, inputs, env=None, orbit=None) -> list:
 
 
 def _tables(text, file, sc, slave) -> _Tables:
-    from ..dynamics.outputs import core_output_specs, needs_dynamics
-    from ..dynamics.structure import build
-    from ..native import pack
-    from ..propagate import absolute_tolerances
-
     model = build(sc)
     block = pack(model)
     slave_vars = sorted(slave.variable_table(), key=lambda v: v["valueReference"])
@@ -452,8 +506,6 @@ def _tables(text, file, sc, slave) -> _Tables:
     if vrs != list(range(len(vrs))):
         raise NativeBuildError("the slave's value references are not 0 .. N-1: the native variable table needs them "
                                "contiguous")
-    from ..loads import registry
-
     env = registry.resolve(model)
     inputs = _input_roles(model, slave_vars, env)
     damp_names = _damped_members(slave_vars)
@@ -494,15 +546,14 @@ def _tables(text, file, sc, slave) -> _Tables:
                    params=params, outputs=outputs, var_kind=var_kind, state_names=[s["name"] for s in states],
                    atol=absolute_tolerances(model), nominal=_nominals(model, theta0), tips=tips, tip_shape=tip_shape,
                    damp_first=damp_first, damp_patch=damp_patch, deploys=deploys, block=block,
-                   loads=_loads_data(env, orbit), tables=_table_data(model))
+                   loads=_loads_data(env, orbit), tables=_table_data(model),
+                   aux_starts=_aux_starts(model, env, orbit))
 
 
 def _table_data(model) -> tuple:
     """(tables (coord, linear, n, off, dir), doubles (times then values per table), break times) of the
     [[loads]] time tables for ffm_data.c: every shape as a table (a step: one held row; a pulse: the
     value held from start, 0 from start + duration), checked against Load.value_at."""
-    from ..loads.table import Load
-
     names = [c.name for c in model.layout.coordinates]
     tables, data, breaks = [], [], set()
     for ld in model.spacecraft.loads:
@@ -528,14 +579,10 @@ def _table_data(model) -> tuple:
 def _loads_data(env, orbit) -> tuple:
     """(iv, dv, n_inputs, orbit constants) of the loads for ffm_data.c: Environment.packed with the C
     registry's kind indices, and the fp_orbit their centre of mass moves on; empty without loads."""
-    from .. import native
-
     o = native.Orbit.of(orbit)
     consts = [float(getattr(o, f)) for f, _ in native.Orbit._fields_]
     if env is None:
         return [], [], 0, consts
-    from ..loads.native import _lib
-
     lib = _lib()
     iv, dv = env.packed(lambda k: lib.fl_kind_index(k.encode()))
     return [int(v) for v in iv], [float(v) for v in dv], env.n_inputs, consts
@@ -561,8 +608,6 @@ def _c_array(ctype: str, name: str, items: list, fmt, per_line: int = 4) -> str:
 
 
 def _c_data(tb: _Tables, model_identifier: str, model_name: str, stop_time: float) -> str:
-    from ..config.model import MAX_TIP_FRACTION
-
     lay = tb.model.layout
     b = tb.block
     h = b.header()
@@ -598,6 +643,7 @@ def _c_data(tb: _Tables, model_identifier: str, model_name: str, stop_time: floa
     parts.append(_c_array("double", "TABLE_BP", tab_bp, _c_double, 4))
     parts.append(_c_array("int32_t", "FL_IV", fl_iv, str, 12))
     parts.append(_c_array("double", "FL_DV", fl_dv, _c_double, 4))
+    parts.append(_c_array("ffm_aux_start", "AUX_STARTS", tb.aux_starts, lambda a: f"{{{a[0]}, {_c_double(a[1])}}}", 2))
     parts.append(_c_array("ffm_deploy", "DEPLOYS", tb.deploys,
                           lambda d: f"{{{_c_string(d[0])}, {_c_double(d[1])}, {_c_double(d[2])}, {d[3]}}}", 1))
     fields = [
@@ -619,6 +665,7 @@ def _c_data(tb: _Tables, model_identifier: str, model_name: str, stop_time: floa
         ("n_fl_inputs", str(n_fl_inputs)), ("loads_orbit", "{" + ", ".join(map(_c_double, orbit)) + "}"),
         ("n_tables", str(len(tabs))), ("tables", "TABLES"), ("table_data", "TABLE_DATA"),
         ("n_table_bp", str(len(tab_bp))), ("table_bp", "TABLE_BP"),
+        ("n_aux", str(lay.n_aux)), ("aux_starts", "AUX_STARTS"),
     ]
     parts.append("\nconst ffm_desc ffm_model = {\n" + ",\n".join(f"    .{k} = {v}" for k, v in fields) + "\n};\n")
     return "".join(parts)
@@ -851,8 +898,6 @@ def _stage_sources(src: Path, fmi_version: int) -> list[str]:
 
 def _md3_factory(tb: _Tables, md_args: dict):
     """fmi_version 3: a function token -> modelDescription.xml (FMI 3.0)."""
-    from . import native_md3
-
     variables = tb.variables + native_md3.extra_variables(len(tb.var_kind))
     args = {k: v for k, v in md_args.items() if k != "source_files"}
     return lambda token: native_md3.model_description_3(
@@ -871,9 +916,8 @@ def build_native_fmu(spacecraft: Union[str, Path], out_dir: Union[str, Path] = "
     if fmi_version not in FMI_VERSIONS:
         raise ValueError(f"fmi_version = {fmi_version!r}: native FMUs are FMI 2.0 or 3.0 (2 or 3)")
     try:
-        from importlib.metadata import version
         ff_version = version("flexfmu")
-    except Exception:  # noqa: BLE001 - an uninstalled tree
+    except PackageNotFoundError:        # an uninstalled tree
         ff_version = "unknown"
     text, file, sc = _source_text(spacecraft, overrides, name)
     ident = _ident(sc.name)
@@ -902,10 +946,8 @@ def build_native_fmu(spacecraft: Union[str, Path], out_dir: Union[str, Path] = "
         if fmi_version == 2:
             make_md = lambda guid: _model_description(tb, guid=guid, **md_args)      # noqa: E731
         else:
-            from .native_md3 import build_description_3
-
             make_md = _md3_factory(tb, md_args)
-            (src / "buildDescription.xml").write_bytes(build_description_3(model_identifier, sources))
+            (src / "buildDescription.xml").write_bytes(native_md3.build_description_3(model_identifier, sources))
         guid, fingerprint = _guid(src, make_md(GUID_PLACEHOLDER))
         (src / DATA_SOURCE).write_text(data.replace(GUID_PLACEHOLDER, guid).replace(
             FINGERPRINT_PLACEHOLDER, f"0x{fingerprint:016x}ULL"), encoding="utf-8")
@@ -937,8 +979,8 @@ def fmi3_validation_problems(path: Union[str, Path]) -> list[str]:
         return [f"{path}: not a readable FMU archive ({e})"]
     problems = [f"{path}: member {bad} is corrupted (CRC-32)"] if bad else []
     try:
-        from fmpy import read_model_description
-        from fmpy.validation import validate_fmu
+        from fmpy import read_model_description  # lazy: fmpy is heavy and optional (the test extra)
+        from fmpy.validation import validate_fmu  # lazy: as fmpy
 
         problems += validate_fmu(str(path))
         md = read_model_description(str(path), validate=False)

@@ -26,16 +26,23 @@ from __future__ import annotations
 
 import hashlib
 import json
+import platform
 import shutil
 import tempfile
 import uuid
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Mapping, Optional, Union
 from xml.dom.minidom import parseString
 from xml.etree.ElementTree import Element, SubElement, fromstring, tostring
 
+import numpy as np
+
+from ..config import builtin_names, builtin_path, load_spacecraft
 from ..native import build as core_build
-from .build import BUILD_INFO, _build_lock, _ident, _write_atomically, model_description_xml, read_build_info
+from .build import BUILD_INFO, UNITS, _build_lock, _fmt, _ident, _units_xml, _write_atomically, model_description_xml
+from .build import read_build_info
+from .native_md3 import build_description_3
 from .native_build import (CORE_DIR, NativeBuildError, _c_array, _c_double, _c_string, _platform_dir, _run,
                            _zip_fmu, compile_flags)
 
@@ -69,7 +76,7 @@ def _resources(work: Path, toml_text: Optional[str]) -> Path:
 
 
 def _orbit_slave(work: Path):
-    from .orbit_slave import OrbitSlave
+    from .orbit_slave import OrbitSlave  # lazy: it imports pythonfmu (heavy, optional) and runs the FMU bootstrap
 
     slave = OrbitSlave(instance_name="flexfmu-native-build", resources=str(_resources(work, None)))
     slave.setup_experiment(0.0)
@@ -79,7 +86,7 @@ def _orbit_slave(work: Path):
 
 def _controller_slave(work: Path, toml_text: str, weights: Mapping[str, float]):
     """The pythonfmu controller slave with ``weights`` set, and the messages it logged."""
-    from .controller_slave import ControllerSlave
+    from .controller_slave import ControllerSlave  # lazy: as orbit_slave (pythonfmu)
 
     slave = ControllerSlave(instance_name="flexfmu-native-build", resources=str(_resources(work, toml_text)))
     notes: list[str] = []
@@ -183,8 +190,6 @@ def native_small_is_current(path: Union[str, Path], kind: str, toml_text: Option
 
 def _build(kind: str, dest: Path, model_identifier: str, model_name: str, slave, idata, data, note: str,
            toml_text: Optional[str], weights: Mapping[str, float], work: Path, fmi_version: int = 2) -> Path:
-    from importlib.metadata import PackageNotFoundError, version
-
     try:
         ff_version = version("flexfmu")
     except PackageNotFoundError:  # pragma: no cover - an uninstalled tree
@@ -219,8 +224,6 @@ def _build(kind: str, dest: Path, model_identifier: str, model_name: str, slave,
         return _native_md(model_description_xml(guid=guid, log_categories=log_categories, **md_args), sources)
 
     if fmi_version == 3:
-        from .native_md3 import build_description_3
-
         (src / "buildDescription.xml").write_bytes(build_description_3(model_identifier, sources))
     h = hashlib.sha256()
     for p in sorted(src.iterdir()):
@@ -248,8 +251,6 @@ def _build(kind: str, dest: Path, model_identifier: str, model_name: str, slave,
         raise NativeBuildError("no C compiler found (set CC, or install cc/gcc/clang): a native FMU is compiled")
     exports = work / "exports.map"
     exports.write_text(f"{{\n  global: fmi{fmi_version}*;\n  local: *;\n}};\n", encoding="ascii")
-    import platform
-
     link = [f"-Wl,--version-script={exports}", "-Wl,-z,defs", "-Wl,--as-needed"] if platform.system() == "Linux" else []
     suffix = {"Darwin": ".dylib", "Windows": ".dll"}.get(platform.system(), ".so")
     _run(cc.split() + compile_flags() + ["-I", str(src)] + [str(src / s) for s in sources] + link
@@ -265,8 +266,6 @@ def model_description_3(*, model_name: str, model_identifier: str, token: str, d
     slave's variables (Real as ``<Float64>``, Integer as ``<Int32>``, value references kept), the
     independent ``time`` after them (FMI 3.0 requires one), and the FMI 2.0 ``<ModelStructure>``
     as ``<Output>`` / ``<InitialUnknown>`` by value reference."""
-    from .build import UNITS, _fmt, _units_xml
-
     root = Element("fmiModelDescription", {
         "fmiVersion": "3.0", "modelName": model_name, "instantiationToken": token, "description": description,
         "author": "flexfmu", "generationTool": generation_tool, "variableNamingConvention": "structured"})
@@ -338,8 +337,6 @@ def lqr_tables(slave) -> tuple[list[int], list[float], str]:
     """(idata, data, note) of the controller model (controller_model.c): nx, n, fallback and the
     value references of the state inputs; K (3 x nx), x_op, u_op and the weights; the slave's
     warning when the gain was designed on the rigid libration only."""
-    import numpy as np
-
     notes: list[str] = []
     log = slave.log
     slave.log = lambda msg, *args, **kwargs: notes.append(str(msg))
@@ -367,8 +364,6 @@ def build_native_controller_fmu(out_dir: Union[str, Path] = "fmus/native", space
     q_modal_rate, r_torque) replace the slave's defaults in the LQR design and become the
     parameters' start values; ``fmi_version=3``: FMI 3.0 co-simulation.  ConfigError for an unknown
     spacecraft, NativeBuildError otherwise."""
-    from ..config import builtin_names, builtin_path, load_spacecraft
-
     _check_version(fmi_version)
     src = str(spacecraft)
     sc = load_spacecraft(src)

@@ -163,6 +163,25 @@ def overrides(params, values: dict) -> dict:
     return ov
 
 
+def check_run_settings(values: dict) -> None:
+    """ValueError naming the first bad kind of parameter value in ``values`` (name -> value): a
+    non-finite one, rtol outside (0, 1), tumble_limit <= 0 [rad]."""
+    bad = [f"{n} = {v!r}" for n, v in values.items() if isinstance(v, float) and not math.isfinite(v)]
+    if bad:
+        raise ValueError("non-finite parameter " + ", ".join(bad))
+    if not (0.0 < values["rtol"] < 1.0):
+        raise ValueError(f"parameter rtol = {values['rtol']!r}: must be in (0, 1)")
+    if not values["tumble_limit"] > 0.0:
+        raise ValueError(f"parameter tumble_limit = {values['tumble_limit']!r}: must be > 0")
+
+
+def changed_parameters(params, values: dict) -> str:
+    """"name = value (override key), ..." of the parameter ``values`` that differ from their start
+    in ``params`` (for the message of a failed initialization; "" when none changed)."""
+    return ", ".join(f"{p.name} = {values[p.name]!r}" + (f" (override {p.key})" if p.key else "")
+                     for p in params if values[p.name] != p.start)
+
+
 @dataclass(frozen=True)
 class Input:
     """One FMU input: unit (None: dimensionless), description, ``start`` value and the native
@@ -222,3 +241,36 @@ class EquationInputs:
         return (Inputs(torque, np.array([u[n] for n in self._Q], dtype=float),
                        np.array([u[n] if n else 0.0 for n in self._wheel], dtype=float)),
                 u["theta_dot"], u["mu_over_R3"])
+
+
+class LoadVariables:
+    """The environment and actuator loads' variables in the input table ``inputs`` (of
+    :func:`spacecraft_inputs`) and the main parameters of ``env`` (an Environment or None):
+    ``inputs`` their input names (Environment.fmu_inputs order), ``parameters`` parameter name ->
+    offset in the packed doubles.  False when the model has no such variables."""
+
+    def __init__(self, env, inputs):
+        rows = [i for i in inputs if i.role == "FFM_IN_LOAD"]
+        self.inputs = tuple(i.name for i in rows)
+        self._offsets = tuple(i.index for i in rows)
+        self.parameters = {v.name: v.offset for v in env.fmu_parameters()} if env is not None else {}
+
+    def __bool__(self) -> bool:
+        return bool(self.inputs or self.parameters)
+
+    def names(self) -> set:
+        """The names of the loads that have variables (the prefix of '<load>.<variable>')."""
+        return {n.split(".")[0] for n in self.inputs + tuple(self.parameters)}
+
+    def input_values(self, u: dict) -> list:
+        """The load inputs' values of the FMU input values ``u``, in Environment.fmu_inputs order."""
+        return [u[n] for n in self.inputs]
+
+    def input_offsets(self, u: dict) -> dict:
+        """Environment input offset -> value of the FMU input values ``u``."""
+        return {off: u[n] for n, off in zip(self.inputs, self._offsets)}
+
+    def parameter_values(self, p: dict) -> dict:
+        """Packed-doubles offset -> value of the FMU parameter values ``p``."""
+        return {off: p[name] for name, off in self.parameters.items()}
+

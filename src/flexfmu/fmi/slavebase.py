@@ -15,22 +15,31 @@ that status) and changes nothing:
   payload: the shim refuses another FMU's, a truncated or a corrupted one at
   ``fmi2DeSerializeFMUstate``, the slave (hosts without the shim) at ``fmi2SetFMUstate``.
 
-Also shared: the registration of a variable with its metadata (:meth:`SlaveChecks._register_var`),
-the status helpers (:meth:`SlaveChecks._fail`: fmi2Error, :meth:`SlaveChecks._discard`:
-fmi2Discard) and the copy of named attributes into and out of an FMU state.  A slave module
+Also shared: the registration of a variable with its metadata (:meth:`SlaveChecks._register_var`;
+inputs and parameters from their declaration tables, the setting of a parameter), the status
+helpers (:meth:`SlaveChecks._fail`: fmi2Error, :meth:`SlaveChecks._discard`: fmi2Discard, why a
+doStep is refused, the non-finite inputs, the notes on the engine and the host's tolerance), the
+compiled core's verdict (:func:`compiled_core_engine`) and the copy of named attributes into and
+out of an FMU state.  A slave module
 imports :class:`Fmi2Slave` from here under pythonfmu's name: its class line stays
 ``class X(Fmi2Slave):``, the line ``flexfmu build`` renames.
 """
 from __future__ import annotations
 
+import ctypes
 import json
 import math
 import os
+import xml.etree.ElementTree as ET
 import zlib
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
 from pythonfmu import Fmi2Slave as _PythonfmuSlave
 from pythonfmu.enums import Fmi2Status
+
+import flexfmu
+from flexfmu import native
+from flexfmu.native import build as native_build
 
 STATE_MAGIC = "FLEXFMU-STATE 1 "
 _SETTABLE = ("input", "parameter")
@@ -92,11 +101,6 @@ def _embedded_library_problem(here: str) -> str:
     library ("" when it can, or when flexfmu is not the FMU's copy).  Checked before the core
     is loaded, which would compile a missing or stale library: an FMU must never need a
     compiler at run time."""
-    import ctypes
-
-    import flexfmu
-    from flexfmu.native import build as native_build
-
     pkg = os.path.dirname(os.path.abspath(flexfmu.__file__))
     if os.path.normcase(pkg) != os.path.normcase(os.path.join(here, "flexfmu")):
         return ""                                     # an installed flexfmu: its own rules (it may compile)
@@ -119,9 +123,6 @@ def compiled_core_engine(here: str, verdict: dict) -> tuple:
     """("c", where the library is) or ("python", why not) for a slave in ``here``; decided once
     per process and kept in ``verdict`` (the slave module's dict: keys "engine", "note")."""
     if not verdict:
-        from flexfmu import native
-        from flexfmu.native import build as native_build
-
         problem = _embedded_library_problem(here)
         if not problem and not native.available():
             problem = f"the compiled core is not available: {native.unavailable_reason()}"
@@ -130,6 +131,12 @@ def compiled_core_engine(here: str, verdict: dict) -> tuple:
         else:
             verdict.update(engine="c", note=native_build.PREBUILT_DIR)
     return verdict["engine"], verdict["note"]
+
+
+def nonfinite(values: dict) -> str:
+    """"non-finite input a = nan, ..." for the non-finite entries of ``values`` (name -> float), "" when none."""
+    bad = [n for n, v in values.items() if not math.isfinite(v)]
+    return ("non-finite input " + ", ".join(f"{n} = {values[n]!r}" for n in bad)) if bad else ""
 
 
 def _article(word: str) -> str:
@@ -165,6 +172,32 @@ class SlaveChecks:
                                     start=None if causality == "output" else start, unit=unit,
                                     description=description, name=name, valueReference=var.value_reference))
 
+    def _register_inputs(self, rows, attr: str) -> None:
+        """Register each input row (``name``, ``unit``, ``description``, ``start``) as a continuous
+        Real input whose value is ``getattr(self, attr)[name]`` (looked up at each call: an FMU
+        state replaces the dict)."""
+        for r in rows:
+            self._register_var(r.name, "Real", "input", "continuous", unit=r.unit, description=r.description,
+                               start=r.start, getter=lambda n=r.name: getattr(self, attr)[n],
+                               setter=lambda v, n=r.name: getattr(self, attr).__setitem__(n, float(v)))
+
+    def _register_parameters(self) -> None:
+        """Register ``self._params`` (name -> a declaration with ``type``, ``variability``, ``unit``,
+        ``description``, ``start``), the values in ``self._p``, set through ``self._set_par``."""
+        for n, p in self._params.items():
+            self._register_var(n, p.type, "parameter", p.variability, unit=p.unit, description=p.description,
+                               start=p.start, getter=lambda n=n: self._p[n], setter=lambda v, n=n: self._set_par(n, v))
+
+    def _set_par(self, name: str, value) -> None:
+        """Parameter ``name`` := ``value`` (its declaration's type); a fixed one after initialization
+        is not set (a warning: fmi2Set* refuses it before it gets here)."""
+        p = self._params[name]
+        if self._initialized and p.variability == "fixed":
+            self.log(f"parameter {name} is fixed: the value set after initialization ({value!r}) is ignored",
+                     Fmi2Status.warning)
+            return
+        self._p[name] = p.convert(value)
+
     # ------------------------------------------------------------ statuses
     def _fail(self, msg: str) -> bool:
         """Refuse the call: logged at fmi2Error (the status shim then returns fmi2Error); False."""
@@ -175,6 +208,39 @@ class SlaveChecks:
         """The step is not accepted: logged at fmi2Discard (the shim's status); False."""
         self.log(f"{self.instance_name}: {msg}", Fmi2Status.discard)
         return False
+
+    def _step_refusal(self, t: float, dt: float, t_now: float) -> str:
+        """Why a doStep from t [s] of size dt [s] is refused ("" when it is not): a failed
+        initialization, none yet, an invalid step, or t not the FMU's time ``t_now`` [s]."""
+        error = getattr(self, self._STATE_ERROR)
+        if error:
+            return f"doStep at t = {t!r} s refused: {error}"
+        if not self._initialized:
+            return f"doStep at t = {t!r} s before initialization"
+        if not (math.isfinite(t) and math.isfinite(dt) and dt > 0):
+            return f"doStep at t = {t!r} s: invalid communication step {dt!r}"
+        if abs(t - t_now) > 1e-9 * max(1.0, abs(t)):
+            return f"doStep at t = {t!r} s but the FMU is at t = {t_now!r} s"
+        return ""
+
+    def _log_engine(self, engine: str, note: str) -> None:
+        """Say once per instance which equations run (not at instantiation: pythonfmu 0.7 crashes in
+        fmi2FreeInstance when a message logged in the constructor is still queued): ``engine`` "c"
+        (``note``: where the library is) or "python" (``note``: why not the compiled core)."""
+        if getattr(self, "_engine_logged", False):
+            return
+        self._engine_logged = True
+        if engine == "c":
+            self.log(f"{self.instance_name}: dynamics on the compiled core (flexfmu.native, library in {note})")
+        else:
+            self.log(f"{self.instance_name}: {note}; the Python equations (flexfmu.dynamics.eom) are used instead: "
+                     "the same results to the tolerance, some 100x slower", Fmi2Status.warning)
+
+    def _tolerance_note(self, tolerance, rtol: float) -> None:
+        """Warn when the host's fmi2SetupExperiment ``tolerance`` is not the parameter ``rtol`` that is used."""
+        if tolerance is not None and tolerance != rtol:     # not silently: the host asked for it
+            self.log(f"{self.instance_name}: the tolerance {tolerance!r} of fmi2SetupExperiment is not used: the "
+                     f"parameter rtol = {rtol!r} sets the integration tolerance", Fmi2Status.warning)
 
     def _flush_notes(self) -> None:
         """Log the notes the constructor could not (see _check_model_description)."""
@@ -199,8 +265,6 @@ class SlaveChecks:
         path = os.path.join(res, os.pardir, "modelDescription.xml")
         if not os.path.isfile(path):
             return
-        import xml.etree.ElementTree as ET
-
         root = ET.parse(path).getroot()
         self._md_guid = self._md_guid or root.get("guid")
         expected = [sv.get("name") for sv in root.iter("ScalarVariable")]

@@ -8,10 +8,13 @@ rho0 [kg/m^3] at the reference altitude h0 [m] above R0 (the body radius), H [m]
 height (Vallado, *Fundamentals of Astrodynamics*, 4th ed., sec. 8.6.2).  Each facet of area
 A, unit normal n, moves through the atmosphere (at rest in N: its rotation is neglected) at
 
-    v_j = C_BN v_N + omega x (rho_j - r_c) + Phi_j p' - S p' / M                   (D2)
+    v_j = C_BN v_N + omega x (rho_j - r_c) + v_j,B - r_c'                          (D2)
 
-(B components; S p' / M the velocity of the CM relative to O_c, deployment flow not
-included) and feels the drag of its projected area
+(B components): v_j,B the velocity relative to B of the material at the facet, Phi_j p' on a
+fixed member and l' e1 + Phi_j p' + xi' Phi'_j p on a deploying one (the deployment flow, eq.
+10 to first order: the atmosphere meets the material, which moves out at l'), and r_c' the
+velocity of the CM relative to O_c, S p' / M plus the deployment flow of every deploying member
+(flexfmu.loads.envbase.cm_flow), and feels the drag of its projected area
 
     F_j = -1/2 rho C_D A |n . v_j^| |v_j| v_j                                      (D3)
 
@@ -41,7 +44,7 @@ FMU_PARAMETERS = (("drag_coefficient", ("par", 0), "1", "drag coefficient C_D of
 def resolve(spec: Drag, model, probes: Probes, name: str) -> Resolved:
     facets = surface_facets(model, probes, spec)
     par = np.array([spec.drag_coefficient, spec.reference_altitude, spec.scale_height, spec.body_radius])
-    return Resolved(KIND, name, facets, par, INPUTS, np.array([spec.density]), spec)
+    return Resolved(KIND, name, facets, par, INPUTS, np.array([spec.density]), spec, dep=facets.dep)
 
 
 def density(rho0: float, h0: float, H: float, R0: float, R: float) -> float:
@@ -56,12 +59,14 @@ def apply(res: Resolved, ctx: Context, u: np.ndarray, acc: Accumulator) -> None:
     if rho == 0.0:
         return
     f = res.facets
-    pos = f.positions(ctx.p)
-    v0 = ctx.C_BN @ ctx.v_N - ctx.S_p @ ctx.pd / ctx.M
+    pos = f.positions(ctx.p, ctx)
+    area = f.areas(ctx)
+    vrel = f.velocities(ctx)
+    v0 = ctx.C_BN @ ctx.v_N - ctx.cm_velocity()
     for j in range(f.count):
-        v = v0 + np.cross(ctx.w, pos[j] - ctx.r_c) + f.Phi[j] @ ctx.pd
+        v = v0 + np.cross(ctx.w, pos[j] - ctx.r_c) + vrel[j]
         speed = float(np.linalg.norm(v))
         if speed == 0.0:
             continue
         proj = abs(float(f.normal[j] @ v)) / speed
-        acc.force(pos[j], f.Phi[j], -0.5 * rho * Cd * f.area[j] * proj * speed * v)
+        acc.force(pos[j], f.Phi[j], -0.5 * rho * Cd * area[j] * proj * speed * v)

@@ -15,6 +15,7 @@ import ctypes
 import numpy as np
 
 from .. import native
+from .envbase import mu_over_h
 from .registry import BUILTIN, Environment
 
 
@@ -78,8 +79,6 @@ class NativeLoads:
 
     def set_orbit(self, orbit) -> None:
         """The orbit constants of the CM velocity v_N = mu / h (-sin theta, e + cos theta, 0)."""
-        from .envbase import mu_over_h
-
         self._env.mu_over_h = mu_over_h(orbit)
         self._env.e = orbit.e
 

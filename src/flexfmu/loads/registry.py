@@ -13,7 +13,7 @@ package (the readable reference: eqs., ``resolve`` and ``apply``) and one C file
   data of the compiled twin.
 
 Auxiliary states: a kind whose loads carry states of their own (a thermal lag's curvature, a
-thruster's delta-v) declares them in its description's ``aux_rows(name)`` (the fields of
+thruster's delta-v, a CMG's gimbal angle) declares them in its description's ``aux_rows(name)`` (the fields of
 :class:`~flexfmu.dynamics.layout.AuxState`: names, units, sizes; empty for a load without, so the
 dynamics read them from config without the load physics) and defines in its module
 ``aux_initial(res, ctx, u)`` and ``aux_derivative(res, ctx, u)``.  :func:`aux_states`
@@ -22,6 +22,7 @@ is their reference derivative, the C twin writes them in its apply function (``f
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Optional
 
@@ -29,10 +30,11 @@ import numpy as np
 
 from ..config.environment import (DESCRIPTIONS, aux_rows, check_in, default_name, describe_loads,  # noqa: F401
                                   from_mapping, kind_of as _kind_of)
+from ..dynamics import eom
 from ..dynamics.layout import AuxState
 from ..problems import Collector, ConfigError, Problem
 from . import cmg, drag, magnetic, srp, thermal, thruster
-from .envbase import Accumulator, Probes, context
+from .envbase import Accumulator, Probes, context, flow_table
 
 _PHYSICS = {m.KIND: m for m in (srp, drag, magnetic, thermal, thruster, cmg)}
 #: [[environment]] kinds: module (KIND, PAR, INPUTS, resolve, apply) and its description class
@@ -44,9 +46,9 @@ TABLES = {"environment": ENVIRONMENT, "actuators": ACTUATORS}
 #: the kinds flexfmu ships, each with its compiled twin (checked when the core loads)
 BUILTIN = frozenset(_PHYSICS)
 FL_MAGIC = 0x4C464C46          # "FLFL" as a little-endian int32 (c/loads/fl_loads.h)
-FL_VERSION = 2
-FL_HEADER_INTS = 9
-FL_ROW_INTS = 8
+FL_VERSION = 3
+FL_HEADER_INTS = 11
+FL_ROW_INTS = 9
 
 
 def kinds() -> dict:
@@ -60,7 +62,8 @@ def register(table: str, description: type, physics) -> None:
     TOML keys; a ``name`` field, ``problems_in(sc, c)`` and ``requests(sc)``, as
     :class:`flexfmu.config.environment.MagneticTorque`), ``physics`` its reference (``KIND``,
     ``PAR``, ``INPUTS``, ``resolve``, ``apply``; optionally ``schedule``, ``aux_initial``,
-    ``aux_derivative``, as :mod:`flexfmu.loads.magnetic`).  Without a compiled twin it runs on
+    ``aux_derivative``, ``inputs_of(spec)`` (when its inputs depend on the description, as a
+    CMG's gimbal mode), as :mod:`flexfmu.loads.magnetic`).  Without a compiled twin it runs on
     simulate's Python engine; the compiled core refuses a spacecraft that uses it, naming the
     kind.  Raises ValueError on a bad table or a taken kind name."""
     if table not in TABLES:
@@ -156,20 +159,22 @@ class Environment:
         """The auxiliary states of the loads (the model layout's aux block)."""
         return self.model.layout.n_aux
 
-    def _aux_eval(self, what: str, t: float, x: np.ndarray, orbit, u) -> np.ndarray:
+    def _aux_eval(self, what: str, t: float, x: np.ndarray, orbit, u, lengths=None) -> np.ndarray:
         """Per load with states, its module's ``aux_<what>``, into the layout's aux order."""
         lay = self.model.layout
         u = self.inputs_at(t) if u is None else np.asarray(u, float)
-        ctx = context(self.model, t, x, orbit)
+        ctx = context(self.model, t, x, orbit, lengths)
         out = np.zeros(lay.size)
         for i, ld in enumerate(self.loads):
             if ld.aux is not None:
                 out[ld.aux] = getattr(kinds()[ld.kind][0], f"aux_{what}")(ld, ctx, self.inputs_of(u, i))
         return out[lay.aux]
 
-    def aux_derivative(self, t: float, x: np.ndarray, orbit, u: Optional[np.ndarray] = None) -> np.ndarray:
-        """Reference derivative (n_aux,) of the loads' auxiliary states x[layout.aux] at (t [s], x)."""
-        return self._aux_eval("derivative", t, x, orbit, u)
+    def aux_derivative(self, t: float, x: np.ndarray, orbit, u: Optional[np.ndarray] = None,
+                       lengths=None) -> np.ndarray:
+        """Reference derivative (n_aux,) of the loads' auxiliary states x[layout.aux] at (t [s], x);
+        ``lengths`` of the deploying members as :func:`envbase.context` takes them."""
+        return self._aux_eval("derivative", t, x, orbit, u, lengths)
 
     def aux_initial(self, x: np.ndarray, orbit, t: float = 0.0) -> np.ndarray:
         """The auxiliary states (n_aux,) at the start t [s] of a run from state x (attitude etc.)."""
@@ -179,8 +184,6 @@ class Environment:
         """dx/dt of the Python reference with these loads: eom.derivative with the loads' torque
         and generalized forces as inputs, and the loads' auxiliary derivatives (what fc_rhs with
         the loads attached computes)."""
-        from ..dynamics import eom
-
         tau, Q = self.generalized_force(t, x, orbit, u)
         _, thd, _, _, n2 = orbit.state_scalar(t)
         lay = self.model.layout
@@ -188,11 +191,12 @@ class Environment:
         xd[lay.aux] = self.aux_derivative(t, x, orbit, u)
         return xd
 
-    def generalized_force(self, t: float, x: np.ndarray, orbit, u: Optional[np.ndarray] = None):
+    def generalized_force(self, t: float, x: np.ndarray, orbit, u: Optional[np.ndarray] = None, lengths=None):
         """Reference evaluation: (tau_cm (3,) [N m] about the CM in B, Q (n,)) of every load at
-        state x, time t [s] on ``orbit`` with inputs ``u`` (default :meth:`inputs_at`)."""
+        state x, time t [s] on ``orbit`` with inputs ``u`` (default :meth:`inputs_at`) and the
+        deploying members' ``lengths`` (default the profile at t; a one-sided limit at a breakpoint)."""
         u = self.inputs_at(t) if u is None else np.asarray(u, float)
-        ctx = context(self.model, t, x, orbit)
+        ctx = context(self.model, t, x, orbit, lengths)
         acc = Accumulator.zero(self.model.layout.n)
         for i, ld in enumerate(self.loads):
             kinds()[ld.kind][0].apply(ld, ctx, self.inputs_of(u, i), acc)
@@ -265,9 +269,15 @@ class Environment:
             dv.extend(np.asarray(ld.par, float).tolist())
             a = ld.aux if ld.aux is not None else slice(self.model.layout.aux.start, self.model.layout.aux.start)
             rows.append([kind_index(ld.kind), ld.facets.count if ld.facets is not None else 0, off_f,
-                         len(ld.par), off_p, self.offsets[i], a.stop - a.start, a.start - self.model.layout.aux.start])
+                         len(ld.par), off_p, self.offsets[i], a.stop - a.start, a.start - self.model.layout.aux.start,
+                         ld.dep])
+        # the deployment-flow table (envbase.flow_table: the CM velocity's share of l'), after the loads
+        # so that the loads' offsets (FMU parameters) do not depend on it
+        off_flow = len(dv)
+        dv.extend(flow_table(self.model).reshape(-1).tolist())
         n_ints = FL_HEADER_INTS + FL_ROW_INTS * len(rows)
-        head = [FL_MAGIC, FL_VERSION, FL_HEADER_INTS, n_ints, len(dv), n, len(self.loads), self.n_inputs, self.n_aux]
+        head = [FL_MAGIC, FL_VERSION, FL_HEADER_INTS, n_ints, len(dv), n, len(self.loads), self.n_inputs, self.n_aux,
+                len(self.model.deploying), off_flow]
         iv = np.array(head + [v for r in rows for v in r], np.int32)
         return iv, np.array(dv, float)
 
@@ -280,8 +290,6 @@ def resolve(model, environment=None, actuators=None) -> Optional[Environment]:
     act = tuple(getattr(sc, "actuators", ()) if actuators is None else actuators)
     if not env and not act:
         return None
-    import dataclasses
-
     # names and checks need the descriptions on the spacecraft
     sc2 = dataclasses.replace(sc, environment=env, actuators=act) if (environment is not None
                                                                       or actuators is not None) else sc
@@ -316,30 +324,28 @@ def aux_initial(model, orbit, x: np.ndarray) -> np.ndarray:
     return resolve(model).aux_initial(x, orbit)
 
 
+def _inputs_of(spec) -> tuple:
+    """The input names of the load ``spec`` (its module's ``inputs_of(spec)``, else its INPUTS)."""
+    mod = kinds()[_kind_of(spec)][0]
+    return mod.inputs_of(spec) if hasattr(mod, "inputs_of") else tuple(mod.INPUTS)
+
+
 def refuse_in_fmu(sc, file: str = "") -> None:
     """ConfigError naming ``file`` and the key of what an FMU cannot honour: a thruster's or CMG's
     schedule ``on`` (an FMU takes the throttle and the gimbal motion as inputs, and a schedule
-    accepted there must not be silently dropped), and a load with auxiliary states (a thermal
-    ``lag``, a thruster's ``delta_v``: the FMUs' state vectors do not carry them yet).  The environment and actuator loads themselves
-    are in both FMU kinds (their inputs and main parameters are FMU variables:
-    :meth:`Environment.fmu_inputs`), and so are the time-table ``[[loads]]`` (added to the torque
-    and force inputs)."""
+    accepted there must not be silently dropped).  Everything else of the environment and
+    actuator loads is in both FMU kinds: their inputs and main parameters are FMU variables
+    (:meth:`Environment.fmu_inputs`), their auxiliary states FMU states, and the time-table
+    ``[[loads]]`` are added to the torque and force inputs."""
     problems = []
     for table in TABLES:
         for i, spec in enumerate(getattr(sc, table, ())):
             if getattr(spec, "on", ()):
                 name = default_name(sc, table, i)
-                inputs = "throttle" if _kind_of(spec) == "thruster" else "gimbal_angle, gimbal_rate, gimbal_epoch"
+                inputs = ", ".join(_inputs_of(spec))
                 problems.append(Problem(f"{table}[{i}].on", f"the schedule of {_kind_of(spec)} {name!r} is applied "
                                         "by flexfmu simulate only: in an FMU drive its inputs "
                                         f"{name}.{{{inputs}}} from the master instead, or remove 'on' to build "
                                         "an FMU", file or None))
-            key = "lag" if _kind_of(spec) == "thermal" else "delta_v"
-            if _aux_of(spec, default_name(sc, table, i)):
-                name = default_name(sc, table, i)
-                problems.append(Problem(f"{table}[{i}].{key}", f"{_kind_of(spec)} {name!r} has auxiliary states "
-                                        f"({', '.join(a.name for a in _aux_of(spec, name))}), which FMUs do not "
-                                        f"carry: remove '{key}' to build an FMU (flexfmu simulate runs it)",
-                                        file or None))
     if problems:
         raise ConfigError(problems)

@@ -11,7 +11,8 @@ radiation pressure (4.56e-6 at 1 AU), rho_s, rho_d the specular and diffuse refl
 (absorbed 1 - rho_s - rho_d), nu the shadow function: 0 inside the cylindrical shadow of the
 central body (radius ``shadow_radius``, the CM behind it: r . s < 0 and
 |r - (r . s) s| < radius), else 1.  The Sun direction is fixed in the inertial frame N
-(``sun``, the input ``<name>.sun_x/y/z``); no self-shadowing between members.
+(``sun``, the input ``<name>.sun_x/y/z``); no self-shadowing between members.  On a deploying
+member the facets cover the deployed part [0, l(t)] (areas a_j l, flexfmu.loads.envbase).
 
 TOML: ``[[environment]] kind = "srp"`` with the keys of :class:`SolarPressure`.
 """
@@ -40,7 +41,7 @@ FMU_PARAMETERS = (
 def resolve(spec: SolarPressure, model, probes: Probes, name: str) -> Resolved:
     facets = surface_facets(model, probes, spec)
     par = np.array([spec.pressure, spec.specular, spec.diffuse, 1.0 if spec.eclipse else 0.0, spec.shadow_radius])
-    return Resolved(KIND, name, facets, par, INPUTS, np.array(unit(spec.sun)), spec)
+    return Resolved(KIND, name, facets, par, INPUTS, np.array(unit(spec.sun)), spec, dep=facets.dep)
 
 
 def facet_force(P: float, rho_s: float, rho_d: float, area: float, n: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -62,6 +63,7 @@ def apply(res: Resolved, ctx: Context, u: np.ndarray, acc: Accumulator) -> None:
         return
     s_B = ctx.C_BN @ s_N
     f = res.facets
-    rho = f.positions(ctx.p)
+    rho = f.positions(ctx.p, ctx)
+    area = f.areas(ctx)                         # a deploying member's grow with l(t)
     for j in range(f.count):
-        acc.force(rho[j], f.Phi[j], facet_force(P, rho_s, rho_d, f.area[j], f.normal[j], s_B))
+        acc.force(rho[j], f.Phi[j], facet_force(P, rho_s, rho_d, area[j], f.normal[j], s_B))

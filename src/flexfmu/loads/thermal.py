@@ -40,7 +40,10 @@ the member (shape d_k f_k(s / L), tip-normalized),
     Q_k = (kappa_vec . d_k) (1 / L) int_0^1 EI(xi) f_k''(xi) dxi                      (H3)
 
 (= EI kappa f_k'(1) / L for a uniform member): a self-equilibrated load, no net force or
-torque.  With a uniform kappa the static tip deflection converges to kappa L^2 / 2.
+torque.  With a uniform kappa the static tip deflection converges to kappa L^2 / 2.  On a
+deploying member L is the current length l(t) (the deployed part bends; the stowed material does
+not): g_k is kept as int EI f_k'' dxi and divided by l at each evaluation, so with K = K_hat / l^3
+a held member's static tip is kappa l^2 / 2.
 
 TOML: ``[[environment]] kind = "thermal"`` with the keys of :class:`ThermalBending`; the Sun
 direction is the input ``<name>.sun_x/y/z``.
@@ -52,11 +55,14 @@ import numpy as np
 # the description and its constants, re-exported
 from ..config.environment import SOLAR_FLUX_1AU, STEFAN_BOLTZMANN, ThermalBending  # noqa: F401
 from ..dynamics.layout import AuxState
-from .envbase import Accumulator, Context, Probes, Resolved, eclipsed, finite, unit
+from ..dynamics import shapes
+from .envbase import (Accumulator, Context, Probes, Resolved, deploying_index, deploying_shapes, eclipsed, finite,
+                      unit)
 
 KIND = "thermal"
 #: C parameter layout (c/loads/fl_thermal.c): kappa0, eclipse, shadow radius, e1[3], count,
-#: then per coordinate (index, d[3], g), then the lag tau [s] (0: quasi-static)
+#: then per coordinate (index, d[3], g), then the lag tau [s] (0: quasi-static).  On a deploying
+#: member (the row's dep >= 0) g is int_0^1 EI f'' dxi [N m^2] and (H3) divides it by the current l(t).
 PAR = ("curvature", "eclipse", "shadow_radius", "e1_x", "e1_y", "e1_z", "count")
 INPUTS = ("sun_x", "sun_y", "sun_z")
 INPUT_META = {f"sun_{a}": ("1", f"direction to the Sun in the inertial frame N, {a} (any length; the zero vector: "
@@ -64,14 +70,19 @@ INPUT_META = {f"sun_{a}": ("1", f"direction to the Sun in the inertial frame N, 
 FMU_PARAMETERS = (("curvature", ("par", 0), "1/m", "thermal curvature kappa0 at normal incidence (eq. H2)", ""),)
 
 
-def _coordinates(model, spec: ThermalBending, probes: Probes):
-    """Per own bending coordinate of the member: (index k, d_k (3,) in B, g_k [N m^2 / m] of eq. H3)."""
-    from ..dynamics import shapes
-
+def _coordinates(model, spec: ThermalBending, probes: Probes, dep: int):
+    """Per own bending coordinate of the member: (index k, d_k (3,) in B, g_k [N m^2 / m] of eq. H3);
+    on a deploying member (``dep`` >= 0) g_k L = int_0^1 EI f_k'' dxi [N m^2] instead (divided by the
+    current length at each evaluation) and d_k from its deploying shapes at the tip."""
     m = model.spacecraft.member(spec.member)
     L = m.length
-    _, Phi_tip = probes.point(spec.member, (L, 0.0, 0.0))
-    _, Phi_root = probes.point(spec.member, (0.0, 0.0, 0.0))
+    if dep >= 0:
+        Phi_tip = deploying_shapes(model, spec.member, np.array([1.0]))[0][0]
+        Phi_root = np.zeros_like(Phi_tip)
+        L = 1.0                             # the current length divides at each evaluation (apply)
+    else:
+        _, Phi_tip = probes.point(spec.member, (L, 0.0, 0.0))
+        _, Phi_root = probes.point(spec.member, (0.0, 0.0, 0.0))
     xg, wg = shapes.gauss01(48)
     rows = []
     for k, cd in enumerate(model.layout.coordinates):
@@ -85,13 +96,14 @@ def _coordinates(model, spec: ThermalBending, probes: Probes):
 
 def resolve(spec: ThermalBending, model, probes: Probes, name: str) -> Resolved:
     L = model.spacecraft.member(spec.member).length
-    e1 = unit(probes.vector(spec.member, (L, 0.0, 0.0)))
-    rows = _coordinates(model, spec, probes)
+    dep = deploying_index(model, spec.member)
+    e1 = unit(model.deploying[dep].e1) if dep >= 0 else unit(probes.vector(spec.member, (L, 0.0, 0.0)))
+    rows = _coordinates(model, spec, probes, dep)
     par = [spec.kappa0, 1.0 if spec.eclipse else 0.0, spec.shadow_radius, *e1, float(len(rows))]
     for k, d, g in rows:
         par += [float(k), *d, g]
-    par.append(spec.lag if spec.lagged else 0.0)
-    return Resolved(KIND, name, None, np.array(par), INPUTS, np.array(unit(spec.sun)), spec)
+    par.append(spec.tau if spec.lagged else 0.0)
+    return Resolved(KIND, name, None, np.array(par), INPUTS, np.array(unit(spec.sun)), spec, dep=dep)
 
 
 def aux_states(spec: ThermalBending, name: str) -> tuple:
@@ -109,7 +121,7 @@ def aux_initial(res: Resolved, ctx: Context, u: np.ndarray) -> np.ndarray:
 
 def aux_derivative(res: Resolved, ctx: Context, u: np.ndarray) -> np.ndarray:
     """d kappa_vec / dt [1/(m s)] of eq. (H4)."""
-    return (curvature_B(res, ctx, u) - ctx.x[res.aux]) / res.spec.lag
+    return (curvature_B(res, ctx, u) - ctx.x[res.aux]) / res.spec.tau
 
 
 def curvature_B(res: Resolved, ctx: Context, u: np.ndarray) -> np.ndarray:
@@ -130,6 +142,9 @@ def apply(res: Resolved, ctx: Context, u: np.ndarray, acc: Accumulator) -> None:
     """Add the generalized forces of eq. (H3), with the lagged curvature (its states) if ``lag``."""
     kappa = ctx.x[res.aux] if res.spec.lagged else curvature_B(res, ctx, u)
     count = int(res.par[6])
+    # (H3) over the current length of a deploying member: g_k L / l(t)
+    il = 1.0 / ctx.lengths[0][res.dep] if res.dep >= 0 else 1.0
     for i in range(count):
         row = res.par[7 + 5 * i: 12 + 5 * i]
-        acc.Q[int(row[0])] += float(kappa @ row[1:4]) * row[4]
+        g = row[4] * il if res.dep >= 0 else row[4]
+        acc.Q[int(row[0])] += float(kappa @ row[1:4]) * g

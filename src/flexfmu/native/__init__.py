@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import time
 import warnings
 from typing import Optional
 
@@ -329,9 +330,11 @@ class Core:
         xdot = self._xdot.copy()
         return xdot, xdot[4:7].copy()
 
-    def outputs(self, t: float, x: np.ndarray, inputs, theta_dot: float, n2: float) -> np.ndarray:
-        """Every output, as :func:`flexfmu.dynamics.outputs.evaluate_outputs` (output_names order)."""
-        self._load("outputs", t, x, inputs, theta_dot, n2, None)
+    def outputs(self, t: float, x: np.ndarray, inputs, theta_dot: float, n2: float,
+                lengths: Optional[tuple] = None) -> np.ndarray:
+        """Every output, as :func:`flexfmu.dynamics.outputs.evaluate_outputs` (output_names order);
+        ``lengths`` as in :meth:`derivative`."""
+        self._load("outputs", t, x, inputs, theta_dot, n2, lengths)
         self._check(self._out_fn(self._call_addr, 1, self._y_addr), t, "fc_outputs")
         return self._y[:self.n_outputs].copy()
 
@@ -386,8 +389,6 @@ class Core:
     def rhs_seconds(self, t: float, x: np.ndarray, inputs, theta_dot: float, n2: float, count: int = 200) -> float:
         """Wall time [s] of one right-hand side in C (``count`` evaluations in one foreign call,
         after one that warms the caches): the cost without the Python caller's."""
-        import time
-
         self._load("rhs_seconds", t, x, inputs, theta_dot, n2, None)
         self._lib.fc_rhs_repeat(self._call_addr, 1)
         t0 = time.perf_counter()

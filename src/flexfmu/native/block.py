@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..dynamics.outputs import core_output_specs
 from ..dynamics.structure import SystemModel
 
 MAGIC = 0x43584C46
@@ -275,8 +276,6 @@ def _static_groups(model: SystemModel):
 
 def _pack_outputs(model: SystemModel, head: dict, ar: _Arrays) -> None:
     """The tables of fc_outputs: tip selection vectors, member lengths, probe points."""
-    from ..dynamics.outputs import core_output_specs
-
     n = model.layout.n
     head["n_outputs"] = len(core_output_specs(model))
     tips = list(model.tips.values())

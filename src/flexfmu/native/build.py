@@ -74,7 +74,7 @@ def source_hash(src_dir: str = SRC_DIR) -> str:
 
 def find_compiler() -> str | None:
     """$CC if set, else the first of cc, gcc, clang on PATH."""
-    import shutil
+    import shutil  # lazy: only where a compiler is looked for (see the note on the imports)
 
     cc = os.environ.get("CC")
     if cc:
@@ -91,8 +91,8 @@ def find_compiler() -> str | None:
 def compile_library(dest_dir: str, src_dir: str = SRC_DIR) -> str:
     """Compile the library into ``dest_dir`` (created if needed), atomically:
     written under a temporary name, then renamed.  Returns its path."""
-    import subprocess
-    import tempfile
+    import subprocess  # lazy: only where the compiler runs (see the note on the imports)
+    import tempfile  # lazy: as subprocess
 
     cc = find_compiler()
     if cc is None:

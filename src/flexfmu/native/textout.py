@@ -12,12 +12,13 @@ import ctypes
 
 import numpy as np
 
+from . import NativeUnavailable, available, library
+
 __all__ = ["csv_rows", "format_double"]
 
 
 def _lib():
-    from . import NativeUnavailable, available, library
-
+    """The compiled core's library, None without it (the callers fall back to repr)."""
     if not available():
         return None
     try:

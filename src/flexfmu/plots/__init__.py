@@ -17,7 +17,8 @@ import numpy as np
 
 from .libration import plot_libration
 from .modes import LinearMarks, plot_modes
-from .style import RunInfo
+from .report import write_report
+from .style import RunInfo, save
 from .tips import plot_tips
 
 __all__ = ["RunInfo", "LinearMarks", "Written", "plot_libration", "plot_tips", "plot_modes", "write_run_plots"]
@@ -42,8 +43,6 @@ def write_run_plots(t: np.ndarray, names: Sequence[str], Y: np.ndarray, out_dir,
     writing fails is removed).  ``groups``: member groups of the description (tips
     panels); ``linear``: linear-model frequencies (modes); ``known``: the model's modal
     coordinate names.  Returns what was written, in FILES order."""
-    from .style import save
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t = np.asarray(t, dtype=float)
@@ -62,8 +61,6 @@ def write_all(t: np.ndarray, names: Sequence[str], Y: np.ndarray, out_dir, info:
               report: bool = True) -> list[Path]:
     """:func:`write_run_plots`, then (``report``) ``report.html`` with them, the
     ``summary`` table and ``source`` (heading, text); returns the paths written."""
-    from .report import write_report
-
     written = write_run_plots(t, names, Y, out_dir, info, groups=groups, linear=linear, known=known,
                               declare=declare)
     paths = [w.path for w in written]

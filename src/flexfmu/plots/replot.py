@@ -9,15 +9,20 @@ column.  ``--out`` defaults to ``<folder>-plots`` beside the results' folder, so
 run's own folder (whose files flexfmu keeps track of) is left as it is."""
 from __future__ import annotations
 
+import difflib
 import fnmatch
 import json
+import warnings
 from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
 
+from ..config import builtin_names, load_spacecraft
+from ..config.schema import is_real
 from ..problems import ConfigError, Problem
-from . import style
+from . import event_time, groups as _groups, style, write_all
+from .report import write_report
 
 #: most panels of variables.png
 MAX_PANELS = 16
@@ -37,8 +42,6 @@ def read_results(path: Path) -> tuple[np.ndarray, list[str], np.ndarray]:
         raise ConfigError(Problem("header", f"the first column must be 'time', got {names[0]!r}", str(path)))
     if len(names) < 2:
         raise ConfigError(Problem("header", "no column besides 'time'", str(path)))
-    import warnings
-
     try:
         with warnings.catch_warnings():            # an empty table is reported below, not warned about
             warnings.simplefilter("ignore", UserWarning)
@@ -68,8 +71,6 @@ def read_summary(folder: Path) -> tuple[dict, Optional[str]]:
 def select(names: Sequence[str], patterns: Sequence[str], file: str) -> list[int]:
     """Indices of the columns matching any of ``patterns`` (exact names or shell patterns),
     in column order; ConfigError naming a pattern that matches nothing, with close names."""
-    import difflib
-
     chosen, problems = set(), []
     for pat in patterns:
         hit = [i for i, n in enumerate(names) if n == pat or fnmatch.fnmatchcase(n, pat)]
@@ -86,20 +87,16 @@ def select(names: Sequence[str], patterns: Sequence[str], file: str) -> list[int
 def _period(summary: dict) -> Optional[float]:
     """The orbit period [s] the summary records, else the built-in spacecraft's."""
     p = summary.get("orbit_period_s")
-    if isinstance(p, (int, float)) and p > 0:
+    if is_real(p, finite=True) and p > 0:          # JSON may hold Infinity, or a boolean
         return float(p)
     name = summary.get("spacecraft")
     if name:
-        from ..config import builtin_names, load_spacecraft
-
         if name in builtin_names():
             return float(load_spacecraft(name).orbit.to_orbit().period)
     return None
 
 
 def info_of(summary: dict, fallback_title: str) -> style.RunInfo:
-    from . import event_time
-
     verdict = str(summary.get("verdict") or "completed")
     reached = summary.get("time_reached", summary.get("t_reached"))
     return style.RunInfo(str(summary.get("scenario") or summary.get("spacecraft") or fallback_title), verdict,
@@ -128,9 +125,6 @@ def plot_variables(t: np.ndarray, names: Sequence[str], Y: np.ndarray, info: sty
 
 def replot(results: Path, out: Optional[Path] = None, variables: Sequence[str] = ()) -> list[Path]:
     """Write the figures of ``results`` into ``out`` (default ``<folder>-plots``); the paths."""
-    from . import groups as _groups
-    from . import write_all
-
     results = Path(results)
     t, names, Y = read_results(results)
     summary, _ = read_summary(results.parent)
@@ -141,15 +135,11 @@ def replot(results: Path, out: Optional[Path] = None, variables: Sequence[str] =
     out = Path(out) if out is not None else results.parent.parent / f"{results.parent.name or 'results'}-plots"
     described = None
     if summary.get("spacecraft"):
-        from ..config import builtin_names, load_spacecraft
-
         if summary["spacecraft"] in builtin_names():
             described = _groups.from_description(load_spacecraft(summary["spacecraft"]))
     report_summary = dict(summary, verdict=info.verdict, samples=int(t.size))
     paths = write_all(t, names, Y, out, info, report_summary, groups=described, report=False)
     if variables:
         paths.append(style.save(plot_variables(t, names, Y, info), out, "variables.png"))
-    from .report import write_report
-
     paths.append(write_report(out, info.title, report_summary, paths, ("results file", str(results.resolve()))))
     return paths

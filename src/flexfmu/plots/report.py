@@ -10,6 +10,8 @@ import math
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
+from ..outdir import replacing
+
 #: summary keys shown in the table, in this order, with their labels
 ROWS = (("verdict", "verdict"), ("message", "message"), ("scenario", "scenario"), ("spacecraft", "spacecraft"),
         ("stop_time", "stop time [s]"), ("time_reached", "time reached [s]"), ("t_reached", "time reached [s]"),
@@ -84,15 +86,8 @@ def write_report(out_dir, title: str, summary: dict, plots: Sequence[Path], sour
                  declare: Optional[Callable[[str], Path]] = None) -> Path:
     """Write ``report.html`` into ``out_dir`` (see :func:`render`); returns its path.
     Written to a temporary name and renamed: a reader never sees half a page."""
-    import os
-
     p = declare("report.html") if declare is not None else Path(out_dir) / "report.html"
-    tmp = Path(p).with_name(Path(p).name + ".tmp")
-    try:
+    with replacing(p) as tmp:
         tmp.write_text(render(title, json.loads(json.dumps(summary, default=str)), plots, source),
                        encoding="utf-8")
-        os.replace(tmp, p)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return Path(p)

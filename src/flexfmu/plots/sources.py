@@ -6,6 +6,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
+
+from ..config import builtin_names, builtin_path, load_spacecraft
+from ..dynamics.eom import lengths_at
 from .groups import from_description
 from .modes import LinearMarks
 
@@ -14,14 +18,11 @@ def linear_marks(model, orbit, stop_time: float) -> tuple[list[LinearMarks], lis
     """The linear model's oscillation frequencies [Hz] about the gravity-gradient
     equilibrium at t = 0 and, when a deployment changes the lengths by then, at
     ``stop_time`` [s]; with notes for what could not be computed (the plot goes on)."""
-    from ..dynamics.eom import lengths_at
-    from ..dynamics.linear import linearize
+    from ..dynamics.linear import linearize  # lazy: scipy.linalg / scipy.optimize, only when plots are drawn
 
     marks, notes = [], []
     times = [0.0]
     try:
-        import numpy as np
-
         if not np.allclose(lengths_at(model, 0.0)[0], lengths_at(model, stop_time)[0], rtol=1e-9, atol=1e-12):
             times.append(float(stop_time))
     except Exception as e:                         # noqa: BLE001 - a note, not a failed run
@@ -39,8 +40,6 @@ def linear_marks(model, orbit, stop_time: float) -> tuple[list[LinearMarks], lis
 def description_text(source, overrides=()) -> Optional[tuple]:
     """(heading, text) of a spacecraft description given as a built-in name or a path,
     with the ``--set`` overrides appended; None when it cannot be read."""
-    from ..config.loader import builtin_names, builtin_path
-
     try:
         p = builtin_path(source) if str(source) in builtin_names() else Path(source)
         text = p.read_text(encoding="utf-8")
@@ -54,8 +53,6 @@ def description_text(source, overrides=()) -> Optional[tuple]:
 def spacecraft_of(spec):
     """The Spacecraft description behind a scenario FMU instance ``spec`` of a built-in
     spacecraft FMU (sfu, pmc, ...) with its description overrides; None for other FMUs."""
-    from ..config import builtin_names, load_spacecraft
-
     if spec.fmu not in builtin_names():
         return None
     return load_spacecraft(spec.fmu, overrides=dict(spec.overrides) or None)

@@ -41,7 +41,7 @@ class MasterSettings:
 
 def element(ms: MasterSettings):
     """The ssc:Annotation element (lxml) holding ``ms``."""
-    from lxml import etree             # here: lxml loads only when an SSP is written
+    from lxml import etree             # lazy: lxml loads only when an SSP is written
 
     ann = etree.Element(f"{{{SSP['ssc']}}}Annotation", type=TYPE)
     m = etree.SubElement(ann, f"{{{NS}}}Master", nsmap={"fx": NS}, step=repr(float(ms.step)),

@@ -19,18 +19,16 @@ The SSD and the SSVs are validated against the SSP 1.0 schemas before the zip is
 written (atomically: a failed export leaves no file)."""
 from __future__ import annotations
 
-import os
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..problems import ConfigError, Problem
-from ..cosim.run import _times, _value_problem, resolve_entry
+from ..cosim.run import _times, _value_problem, scenario_fmus, start_value_problem
 from ..cosim.scenario import Scenario, load_scenario, with_overrides
 from ..fmi.fmufile import FMUFileError, read_description
-from ..outdir import OutputError
+from ..outdir import OutputError, replacing
 from .annotation import MasterSettings, element as master_element
-from .reader import _a
 from .schema import NS, check
 from .units import BASES, from_fmi
 
@@ -41,6 +39,8 @@ FMU_TYPE = "application/x-fmu-sharedlibrary"
 PARAMETER_SET = "initialValues"
 CONNECTOR_KINDS = {"input": "input", "output": "output", "parameter": "parameter",
                    "calculatedParameter": "calculatedParameter"}
+# the causalities an SSV parameter binding may set (a calculated parameter is the FMU's to compute)
+SSP_CAUSALITIES = ("parameter", "input")
 
 
 @dataclass(frozen=True)
@@ -68,15 +68,7 @@ def export_ssp(scenario, out, overrides=None, fmu_dir="fmus", rebuild: bool = Fa
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     sc = with_overrides(sc, overrides)
     period, T = _times(sc, None)
-    paths = {}
-    problems = []
-    for i, f in enumerate(sc.fmus):
-        try:
-            paths[f.name] = resolve_entry(sc, i, Path(fmu_dir), rebuild)    # a controller: for its spacecraft
-        except ConfigError as e:
-            problems += [Problem(f"fmus[{i}] ({f.name})", p.message, sc.file) for p in e.problems]
-    if problems:
-        raise ConfigError(problems)
+    paths = scenario_fmus(sc, Path(fmu_dir), rebuild)          # a controller: for its spacecraft
     mds = {n: _description(n, p, sc.file) for n, p in paths.items()}
     ssd, ssvs, n_par = build_documents(sc, T, period, paths, mds, parameters)
     check(ssd, "ssd", f"the exported {SSD_NAME}")
@@ -154,7 +146,7 @@ def build_documents(sc, T: float, period, paths: dict, mds: dict, parameters: st
         if len(conns) == 0:
             comp.remove(conns)
         if f.parameters:
-            pset, pu = _parameter_set(sc, i, f, md, units)
+            pset, pu = _parameter_set(sc, i, f, md, units, paths[f.name].name)
             used |= pu
             n_par += len(f.parameters)
             binds = etree.SubElement(comp, _q("ssd", "ParameterBindings"))
@@ -182,7 +174,7 @@ def build_documents(sc, T: float, period, paths: dict, mds: dict, parameters: st
 
 def _version() -> str:
     try:
-        from importlib.metadata import version
+        from importlib.metadata import version  # lazy: ~12 ms to import, for the one line that names the version
 
         return version("flexfmu")
     except Exception:  # noqa: BLE001 - not installed (a source tree on sys.path)
@@ -226,24 +218,25 @@ def _units_element(names, units: dict, prefix: str):
     return el
 
 
-def _parameter_set(sc, i: int, f, md, units: dict):
+def _parameter_set(sc, i: int, f, md, units: dict, fmu_file: str):
     """The ssv:ParameterSet of one instance's parameter values; ConfigError for a name
-    that is no parameter or input of the FMU, or a value of the wrong type."""
+    that is no parameter or input of the FMU (its file name ``fmu_file``), or a value of the
+    wrong type."""
     from lxml import etree
-
 
     variables = {v.name: v for v in md.modelVariables}
     pset = etree.Element(_q("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]}, version="1.0",
                          name=PARAMETER_SET)
     params = etree.SubElement(pset, _q("ssv", "Parameters"))
     used, problems = set(), []
+    causality = {n: v.causality for n, v in variables.items()}
     for k, value in f.parameters.items():
         key = f"fmus[{i}] ({f.name}).parameters.{k}"
-        v = variables.get(k)
-        if v is None or v.causality not in ("parameter", "input"):
-            why = "no variable" if v is None else f"{_a(v.causality)}, not a parameter or input"
-            problems.append(Problem(key, f"{f.name}: {k!r} is {why}", sc.file))
+        why = start_value_problem(f.name, fmu_file, k, causality, allowed=SSP_CAUSALITIES)
+        if why:
+            problems.append(Problem(key, why, sc.file))
             continue
+        v = variables[k]
         why = _value_problem(v, value) if v.type != "Enumeration" else "enumerations are not exported"
         if why:
             problems.append(Problem(key, f"{f.name}.{why}", sc.file))
@@ -283,20 +276,14 @@ def _write_zip(out: Path, ssd: bytes, ssvs: dict, paths: dict) -> tuple:
         out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise OutputError(out.parent, f"cannot create it: {e.strerror or e}") from None
-    tmp = out.with_name(out.name + ".tmp")
     members = [SSD_NAME]
-    try:
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr(SSD_NAME, ssd)
-            for inst in paths:
-                if sources[inst] not in members:
-                    z.write(paths[inst], sources[inst])
-                    members.append(sources[inst])
-            for name, doc in ssvs.items():
-                z.writestr(name, doc)
-                members.append(name)
-        os.replace(tmp, out)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with replacing(out) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr(SSD_NAME, ssd)
+        for inst in paths:
+            if sources[inst] not in members:
+                z.write(paths[inst], sources[inst])
+                members.append(sources[inst])
+        for name, doc in ssvs.items():
+            z.writestr(name, doc)
+            members.append(name)
     return tuple(members)

@@ -30,6 +30,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Optional
+from urllib.parse import unquote, urlparse
 
 from ..problems import ConfigError, Problem
 from ..cosim.run import override_pairs
@@ -292,8 +293,6 @@ class _Reader:
 
     def resolve(self, source: str, el, base: Optional[PurePosixPath] = None) -> Optional[Path]:
         """A file inside the archive named by a relative URI (relative to the SSD or ``base``)."""
-        from urllib.parse import unquote, urlparse
-
         u = urlparse(source)
         if u.scheme not in ("", "file") or u.netloc or source.startswith("/"):
             self.add(el, f"source {source!r}: only files inside the SSP (relative paths) are supported")

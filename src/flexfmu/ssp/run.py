@@ -3,7 +3,6 @@ master, with the connections' unit conversions and linear transformations applie
 where the value enters the end FMU (:class:`TransformedInputs`)."""
 from __future__ import annotations
 
-import json
 from dataclasses import replace
 from pathlib import Path
 from typing import Callable, Optional
@@ -103,7 +102,7 @@ def run_ssp(path, overrides=None, *, out_dir=None, progress: Optional[Callable[[
                             results_format)
             if system.notes:
                 res.summary["warnings"] += list(system.notes)
-                (out.path / "summary.json").write_text(json.dumps(res.summary, indent=2) + "\n")
+                R.write_json(out.path / "summary.json", res.summary)
             return res
 
 

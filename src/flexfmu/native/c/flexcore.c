@@ -1636,7 +1636,8 @@ static int rhs_core(const fc_model *m, double t, const double *x, const fc_input
         const int na = m->n_aux;
         double *aux_dot = na ? xdot + 7 + 2 * n + nw : 0;
         for (int k = 0; k < na; k++) aux_dot[k] = 0.0;
-        if (u && u->env) fl_apply(u->env, n, t, x, rc, s.Sp, M, sm.A1, s.Kp, na, x + 7 + 2 * n + nw, aux_dot);
+        if (u && u->env)
+            fl_apply(u->env, n, t, x, rc, s.Sp, M, sm.A1, s.Kp, na, x + 7 + 2 * n + nw, aux_dot, lens, nd);
     }
 
     double rw[3], rcSe[3], Icw[3], wIcw[3];

@@ -245,10 +245,12 @@ typedef struct fc_inputs {
 } fc_inputs;
 
 /* The loads' hook (loads/fl_loads.c, declared again in loads/fl_loads.h): fc_rhs adds their torque about
- * the CM and their generalized forces once the CM rc and the modal first moments Sp are known. */
+ * the CM and their generalized forces once the CM rc and the modal first moments Sp are known; lens the
+ * deploying members' l, l_dot, l_ddot at t (3 n_dep, NULL without), for loads on a deploying member. */
 struct fl_env;
 void fl_apply(const struct fl_env *env, int n, double t, const double *x, const double *rc, const double *Sp,
-              double M, double *A1, double *Kp, int n_aux, const double *aux, double *aux_dot);
+              double M, double *A1, double *Kp, int n_aux, const double *aux, double *aux_dot, const double *lens,
+              int n_dep);
 
 /* Scratch memory of fc_rhs, carved from one caller-owned buffer (no allocation in the hot path). */
 typedef struct fc_work {

@@ -34,8 +34,9 @@ struct fp_prop {
     int32_t *bp_jump;
     double *lens;                   /* 2 * 3 n_dep: lengths before and after a breakpoint */
     int convention;                 /* FP_BREAKPOINTS_* */
-    /* FP_BREAKPOINTS_EXACT: the breakpoints the current piece of integration starts from and ends on,
-     * and the profiles' one-sided limits there: (l(tb), l_dot and l_ddot at tb -+ eps) */
+    /* the breakpoints the current piece of integration starts from and ends on, and the profiles'
+     * one-sided limits there: (l(tb), l_dot and l_ddot at tb -+ eps); the right-hand side uses them
+     * in FP_BREAKPOINTS_EXACT, the samples in both conventions */
     double start_t, end_t;          /* NaN: none */
     double *lens_start;             /* 3 n_dep: right limit at start_t */
     double *lens_end_left;          /* 3 n_dep: left limit at end_t */
@@ -153,8 +154,10 @@ static int rhs_cb(void *ctx, double t, const double *x, double *xdot) {
     }
     orbit_at(p, t, &thd, &n2);
     /* exact convention: a step leaving a breakpoint sees the profiles' right limit there, a step
-       ending on one their left limit (NaN compares unequal: no breakpoint) */
-    p->u.lengths = t == p->start_t ? p->lens_start : t == p->end_t ? p->lens_end_left : NULL;
+       ending on one their left limit (NaN compares unequal: no breakpoint); the simulate
+       convention integrates with the profile at t everywhere, as simulate.py's "simulate" */
+    p->u.lengths = p->convention != FP_BREAKPOINTS_EXACT ? NULL
+                   : t == p->start_t ? p->lens_start : t == p->end_t ? p->lens_end_left : NULL;
     const int rc = fc_rhs(p->m, t, x, inputs_at(p, t), thd, n2, xdot, &p->w);
     p->u.lengths = NULL;
     if (rc == FC_ERR_SINGULAR) {    /* x_dot is NaN: the step is rejected, as scipy does */
@@ -205,7 +208,9 @@ static int sample_cb(void *ctx, size_t k, double t, const double *x) {
     if (a->sample_y) {
         double thd, n2;
         orbit_at(p, t, &thd, &n2);
-        /* exact convention: a sample at a breakpoint is after it, lengths included */
+        /* a sample at a breakpoint is after it, lengths included (the profiles' right limit, or
+           the left one at a t_end whose jump is left out), in both conventions: the state there
+           is the one after the jump, whose rates carry the moving material */
         p->u.lengths = t == p->start_t ? p->lens_start : t == p->end_t ? p->lens_end_right : NULL;
         /* a singular mass matrix leaves NaN in the dynamic outputs: data, not an abort */
         fc_outputs(p->m, t, x, inputs_at(p, t), thd, n2, 1, a->sample_y + (int64_t)k * p->n_out, &p->w);
@@ -297,7 +302,7 @@ fp_prop *fp_create(const fc_model *m, double rtol, const double *atol, int64_t n
     fc_dop853_set_keep_unclipped_h(&p->s, 1);     /* a call's clipped last step does not shrink the next call's */
     p->tumble_limit = 0.0;
     p->tumble_axes = 0;
-    p->convention = FP_BREAKPOINTS_SIMULATE;
+    p->convention = FP_BREAKPOINTS_EXACT;
     p->start_t = p->end_t = NAN;
     return p;
 }
@@ -425,23 +430,22 @@ static void one_sided(const fp_prop *p, double tb, double side, double *out) {
     for (int d = 0; d < p->n_dep; d++) out[d] = p->lens_tmp[d];
 }
 
-/* exact convention: the integration ends on breakpoint tb (at time t, tb within eps of it) */
+/* the integration ends on breakpoint tb (at time t, tb within eps of it): the one-sided limits
+   there (the exact convention's right-hand side, and the samples of both conventions) */
 static void end_on(fp_prop *p, double tb, double t) {
-    if (p->convention != FP_BREAKPOINTS_EXACT) return;
     one_sided(p, tb, -1.0, p->lens_end_left);
     one_sided(p, tb, 1.0, p->lens_end_right);
     p->end_t = t;
 }
 
-/* exact convention: the integration starts from breakpoint tb (at time t) */
+/* the integration starts from breakpoint tb (at time t): its right limit (as end_on) */
 static void start_from(fp_prop *p, double tb, double t) {
-    if (p->convention != FP_BREAKPOINTS_EXACT) return;
     one_sided(p, tb, 1.0, p->lens_start);
     p->start_t = t;
 }
 
 /* y = x after the jump at breakpoint tb.  The lengths just before and after it: at tb -+ eps
- * (FP_BREAKPOINTS_SIMULATE, as simulate.py and the spacecraft FMU take them: l then differs by
+ * (FP_BREAKPOINTS_SIMULATE, as simulate.py's "simulate" convention takes them: l then differs by
  * l_dot eps on the two sides, and the generalized momenta are conserved only to ~ l_dot eps / l,
  * 1e-10), or l(tb) on both sides with the one-sided l_dot, l_ddot (FP_BREAKPOINTS_EXACT: conserved
  * to round-off). */

@@ -13,17 +13,19 @@
  *   - steps end exactly on the deployment breakpoints (fc_breakpoints); where a
  *     constant-velocity profile starts or stops, the momentum-conserving velocity jump
  *     (fc_velocity_jump) is applied and the integrator restarts (a new initial step, as
- *     simulate.py restarts scipy's solver).  Two conventions: FP_BREAKPOINTS_SIMULATE takes the
- *     lengths of the jump at tb -+ 1e-9 max(1, |tb|) and the profile at t everywhere, exactly as
- *     simulate.py (so the two agree to round-off; the momenta are then conserved to l_dot eps / l,
- *     ~1e-10); FP_BREAKPOINTS_EXACT takes l(tb) with the one-sided rates (momenta conserved to
- *     round-off) and the right limit of the profile for the integration leaving a breakpoint;
+ *     simulate.py restarts scipy's solver).  Two conventions: FP_BREAKPOINTS_EXACT (the default)
+ *     takes l(tb) with the one-sided rates for the jump (momenta conserved to round-off), the right
+ *     limit of the profiles for the step leaving a breakpoint and the left limit for the step
+ *     ending on one (simulate.py's default "exact" does the same); FP_BREAKPOINTS_SIMULATE, the
+ *     earlier convention kept to reproduce earlier results, takes the lengths of the jump at
+ *     tb -+ 1e-9 max(1, |tb|) and the profile at t in every right-hand side (the momenta are then
+ *     conserved to l_dot eps / l, ~1e-10);
  *   - the tumble limit is a terminal event: max(|pitch|, |roll| [, |yaw|]) of the attitude
  *     (dynamics/attitude.py dcm_to_euler) rising through the limit, located on the dense
  *     output (Brent); the call returns FP_TUMBLED at the crossing;
  *   - the outputs of fc_outputs (and, optionally, the states) are sampled at requested times
  *     from the dense output into caller-provided arrays; a sample at a breakpoint is the state
- *     after its jump;
+ *     after its jump, its outputs with the profiles' right limit there (both conventions);
  *   - the step size carries over to the next call (FMU doStep continuity); fp_set_step resets it.
  *
  * Conventions: x at t is the state after every event at t (a jump at t is not applied again),
@@ -58,9 +60,11 @@ enum { FP_ORBIT_HELD = 0, FP_ORBIT_KEPLER = 1 };
 enum { FP_AXIS_PITCH = 1, FP_AXIS_ROLL = 2, FP_AXIS_YAW = 4 };
 /* breakpoint conventions (fp_set_convention) */
 enum {
-    FP_BREAKPOINTS_SIMULATE = 0,  /* as simulate.py (default): the jump's lengths at tb -+ eps, the profile at t everywhere */
-    FP_BREAKPOINTS_EXACT = 1      /* the jump at l(tb) with one-sided l_dot, l_ddot; the integration from a breakpoint
-                                     (its first right-hand side, samples at tb) sees the profile's right limit */
+    FP_BREAKPOINTS_SIMULATE = 0,  /* the earlier convention: the jump's lengths at tb -+ eps, the profile at t in every
+                                     right-hand side */
+    FP_BREAKPOINTS_EXACT = 1      /* (default) the jump at l(tb) with one-sided l_dot, l_ddot; the integration from a
+                                     breakpoint (its first right-hand side) sees the profile's right limit, one ending
+                                     on it the left limit */
 };
 /* call flags */
 enum { FP_NO_END_JUMP = 1 };      /* a velocity jump at t_end is left out (the state is the one before it) */
@@ -129,7 +133,7 @@ FC_API void fp_orbit_state(const fp_orbit *o, double t, double out[4]);
  * after fp_set_orbit); FP_ORBIT_HELD calls too when an orbit is set (an FMU: theta_dot and n2 are its inputs,
  * the loads' CM follows the orbit), else env->theta and R stay the caller's.  env stays owned by the caller.  FP_BAD_INPUT if it is not for this model. */
 FC_API int fp_set_loads(fp_prop *p, fl_env *env);
-/* The breakpoint convention (FP_BREAKPOINTS_*). */
+/* The breakpoint convention (FP_BREAKPOINTS_*; FP_BREAKPOINTS_EXACT after fp_create). */
 FC_API int fp_set_convention(fp_prop *p, int convention);
 /* Inputs varying linearly over the next calls (piecewise-linear loads, cut at their corners):
  * the inputs at t are the call's held torque and Q plus torque_rate (3, N m/s) and Q_rate

@@ -14,14 +14,14 @@
  * same FMU on another platform.
  *
  * Units: SI throughout; the state is x = [q_OB (4) | omega_BN_B (3) | p (n) | p_dot (n) |
- * wheel speeds (n_wheels)] as flexcore.h's fc_rhs.
+ * wheel speeds (n_wheels) | the loads' auxiliary states (n_aux)] as flexcore.h's fc_rhs.
  */
 #ifndef FFM_H
 #define FFM_H
 
 #include <stdint.h>
 
-#define FFM_DESC_VERSION 2
+#define FFM_DESC_VERSION 3      /* 3: the loads' auxiliary states (n_aux, aux_starts) */
 
 /* what a value reference is (ffm_var.kind) */
 enum { FFM_VAR_INPUT = 0, FFM_VAR_PARAM = 1, FFM_VAR_OUTPUT = 2, FFM_VAR_STATE = 3, FFM_VAR_DERIV = 4 };
@@ -104,6 +104,18 @@ typedef struct ffm_tip {
     const char *bound_what;     /* "length", "half-length" or "initial length deploy.from" */
 } ffm_tip;
 
+/* how a load's auxiliary state starts (ffm_aux_start.mode; flexfmu.fmi.native_build._aux_starts) */
+enum {
+    FFM_AUX_VALUE = 0,          /* the constant value (a thruster's delta-v 0, a thermal initial_curvature) */
+    FFM_AUX_REST = 1            /* the load's state at rest: its derivative is 0 at t0 (a lag from the quasi-static
+                                   value: it depends on the attitude, the inputs and the orbit) */
+};
+
+typedef struct ffm_aux_start {
+    int32_t mode;               /* FFM_AUX_* */
+    double value;               /* FFM_AUX_VALUE: the value (the state's unit) */
+} ffm_aux_start;
+
 typedef struct ffm_deploy {
     const char *name;           /* member name */
     double L;                   /* full material length [m] */
@@ -177,6 +189,9 @@ typedef struct ffm_desc {
     const double *table_data;
     int32_t n_table_bp;
     const double *table_bp;
+    /* the loads' auxiliary states: the last n_aux of the state (after the wheels), how each starts */
+    int32_t n_aux;
+    const ffm_aux_start *aux_starts;
 } ffm_desc;
 
 /* the FMU's description, defined by the generated ffm_data.c */

@@ -155,10 +155,12 @@ ffm_inst *ffm_new(const ffm_desc *d, int is_me, ffm_log_fn log, void *log_ctx, c
         ffm_free(s);
         return NULL;
     }
-    if (s->m.n != n || s->m.n_wheels != nw || s->m.n_dep != nd || s->m.h->n_outputs != nout) {
-        snprintf(err, err_len, "the FMU's data block (n = %d, %d wheels, %d deploying, %d outputs) disagrees with its "
-                 "variables (n = %d, %d wheels, %d deploying, %d outputs)", (int)s->m.n, (int)s->m.n_wheels,
-                 (int)s->m.n_dep, (int)s->m.h->n_outputs, n, nw, nd, nout);
+    if (s->m.n != n || s->m.n_wheels != nw || s->m.n_dep != nd || s->m.h->n_outputs != nout ||
+        s->m.n_aux != d->n_aux || size != 7 + 2 * n + nw + d->n_aux) {
+        snprintf(err, err_len, "the FMU's data block (n = %d, %d wheels, %d deploying, %d outputs, %d auxiliary states) "
+                 "disagrees with its variables (n = %d, %d wheels, %d deploying, %d outputs, %d auxiliary states, a "
+                 "state of %d)", (int)s->m.n, (int)s->m.n_wheels, (int)s->m.n_dep, (int)s->m.h->n_outputs,
+                 (int)s->m.n_aux, n, nw, nd, nout, (int)d->n_aux, size);
         ffm_free(s);
         return NULL;
     }
@@ -419,6 +421,9 @@ int ffm_configure(ffm_inst *s) {
     }
     s->prop = fp_create(&s->m, rtol, d->atol, d->size, why, (int)sizeof why);
     if (!s->prop) return fail(s, FFM_ERROR, "the integrator cannot be created: %s", why);
+    /* the jumps at l(tb) with one-sided rates (momenta conserved to round-off), as flexfmu simulate */
+    if (fp_set_convention(s->prop, FP_BREAKPOINTS_EXACT) != FP_OK)
+        return fail(s, FFM_ERROR, "the integrator's breakpoint convention: %s", fp_message(s->prop));
     /* the loads: their centre of mass on the orbit at every time of a step (theta_dot, n2 stay the held inputs) */
     if (s->have_loads && (fp_set_orbit(s->prop, &s->lorbit) != FP_OK || fp_set_loads(s->prop, &s->env) != FP_OK))
         return fail(s, FFM_ERROR, "the loads cannot be set on the integrator: %s", fp_message(s->prop));
@@ -582,22 +587,35 @@ static void load_inputs(ffm_inst *s, const double *u, double t, fc_inputs *fi, d
     }
 }
 
-/* model exchange: the lengths of the deployment mode in force (NULL: the profiles at t).
+/* model exchange: the lengths of the deployment mode in force (NULL: the profiles at t); co-simulation:
+ * the right limit at a breakpoint (below).
  * Between two handled events the profile is smooth; beyond the next pending breakpoint (an
  * integrator overshooting a time event) or before the last handled one, the mode's own
  * polynomial segment is continued, so that the right-hand side only changes at the event. */
 static const double *me_lengths(ffm_inst *s, double t) {
     const int nd = s->d->n_dep;
     double lo, hi, ref, dt;
-    if (!s->is_me || !nd || !(s->phase & (FFM_ST_EVENT | FFM_ST_CONT | FFM_ST_TERMINATED))) return NULL;
-    lo = s->bp_next > 0 ? s->bp_t[s->bp_next - 1] : -INFINITY;
-    hi = s->bp_next < s->n_bp ? s->bp_t[s->bp_next] : INFINITY;
-    if (t >= hi)
-        ref = hi - near_eps(hi);
-    else if (t <= lo)
-        ref = lo + near_eps(lo);
-    else
-        return NULL;
+    if (!nd) return NULL;
+    if (!s->is_me) {
+        /* co-simulation: the state at a communication point on a breakpoint is the one after its jump
+           (doStep and the initialization apply it), so its outputs take the profiles' right limit there,
+           as propagate.c's samples (the rates at tb + eps, l continued back to tb) */
+        int on = -1;
+        for (int i = 0; i < s->n_bp && on < 0; i++)
+            if (fabs(t - s->bp_t[i]) <= near_eps(s->bp_t[i])) on = i;
+        if (on < 0) return NULL;
+        ref = s->bp_t[on] + near_eps(s->bp_t[on]);
+    } else {
+        if (!(s->phase & (FFM_ST_EVENT | FFM_ST_CONT | FFM_ST_TERMINATED))) return NULL;
+        lo = s->bp_next > 0 ? s->bp_t[s->bp_next - 1] : -INFINITY;
+        hi = s->bp_next < s->n_bp ? s->bp_t[s->bp_next] : INFINITY;
+        if (t >= hi)
+            ref = hi - near_eps(hi);
+        else if (t <= lo)
+            ref = lo + near_eps(lo);
+        else
+            return NULL;
+    }
     fc_lengths(&s->m, ref, s->lens);
     dt = t - ref;
     for (int k = 0; k < nd; k++) {
@@ -673,8 +691,65 @@ static double input_of(const ffm_inst *s, int role) {
     return 0.0;
 }
 
-/* x at t0 from the parameters and the theta_dot input (simulate.initial_state), after the
- * velocity jump of a deployment that starts or stops at t0 */
+/* the derivatives of the loads' auxiliary states at (t0, x) with the current inputs into out (the
+ * state's last n_aux of fc_rhs; scratch: s->fd_plus) */
+static int aux_derivative(ffm_inst *s, const double *x, double *out) {
+    const ffm_desc *d = s->d;
+    fc_inputs fi;
+    double thd, n2;
+    int rc;
+    load_inputs(s, s->u, s->t0, &fi, &thd, &n2);
+    rc = fc_rhs(&s->m, s->t0, x, &fi, thd, n2, s->fd_plus, &s->w);
+    if (rc != FC_OK)
+        return fail(s, FFM_ERROR, "the loads' auxiliary states cannot be started at t = %.9g s: the equations cannot "
+                    "be evaluated (%s)", s->t0, rc == FC_ERR_SINGULAR ? "singular mass matrix" : "work buffer");
+    memcpy(out, s->fd_plus + d->size - d->n_aux, sizeof(double) * (size_t)d->n_aux);
+    return FFM_OK;
+}
+
+#define AUX_NEWTON_MAX 8
+
+/* the loads' auxiliary states at t0 into the last n_aux of x (flexfmu.loads aux_initial, as
+ * propagate.initial_state: from x before any velocity jump): the constants, then the states at rest
+ * (FFM_AUX_REST: their derivative vanishes) by Newton's method on the compiled derivative, the slope
+ * of each from a step of its nominal size.  A state at rest relaxes towards a value that does not
+ * depend on it (a thermal lag, H4: x_dot = (kappa_qs - x) / tau): one step solves it, the next ones
+ * confirm it to rounding; anything else is reported, not returned half-solved. */
+static int aux_start(ffm_inst *s, double *x) {
+    const ffm_desc *d = s->d;
+    const int first = d->size - d->n_aux;
+    double *a = x + first, *f0 = s->fd_minus, *f1 = s->fd_minus + d->n_aux;
+    int n_rest = 0;
+    for (int k = 0; k < d->n_aux; k++) {
+        a[k] = d->aux_starts[k].mode == FFM_AUX_VALUE ? d->aux_starts[k].value : 0.0;
+        n_rest += d->aux_starts[k].mode == FFM_AUX_REST;
+    }
+    if (!n_rest) return FFM_OK;
+    for (int it = 0; it < AUX_NEWTON_MAX; it++) {
+        int done = 1;
+        memcpy(s->fd_x, x, sizeof(double) * (size_t)d->size);
+        for (int k = 0; k < d->n_aux; k++)
+            if (d->aux_starts[k].mode == FFM_AUX_REST) s->fd_x[first + k] += d->nominal[first + k];
+        if (aux_derivative(s, x, f0) != FFM_OK || aux_derivative(s, s->fd_x, f1) != FFM_OK) return FFM_ERROR;
+        for (int k = 0; k < d->n_aux; k++) {
+            double slope, step;
+            if (d->aux_starts[k].mode != FFM_AUX_REST) continue;
+            slope = (f1[k] - f0[k]) / d->nominal[first + k];
+            step = f0[k] / slope;
+            if (!(isfinite(step) && slope != 0.0))
+                return fail(s, FFM_ERROR, "the load state %s cannot be started at rest at t = %.9g s: its derivative "
+                            "%g does not change with it (slope %g)", d->state_names[first + k], s->t0, f0[k], slope);
+            a[k] -= step;
+            if (fabs(step) > 8.0 * DBL_EPSILON * fabs(a[k])) done = 0;
+        }
+        if (done) return FFM_OK;
+    }
+    return fail(s, FFM_ERROR, "the loads' auxiliary states do not come to rest at t = %.9g s in %d Newton steps (the "
+                "derivatives of states started at rest must not depend on each other)", s->t0, AUX_NEWTON_MAX);
+}
+
+/* x at t0 from the parameters and the theta_dot input (simulate.initial_state), the loads'
+ * auxiliary states, after the velocity jump of a deployment that starts or stops at t0 */
 static int start_state(ffm_inst *s, double *x) {
     const ffm_desc *d = s->d;
     const int n = d->n;
@@ -702,6 +777,7 @@ static int start_state(ffm_inst *s, double *x) {
     }
     memcpy(x + 7 + n, d->pdot0, sizeof(double) * (size_t)n);
     memcpy(x + 7 + 2 * n, d->wheel0, sizeof(double) * (size_t)d->n_wheels);
+    if (d->n_aux && aux_start(s, x) != FFM_OK) return FFM_ERROR;
     if (fp_jump(s->prop, s->t0, x, x) != FP_OK)
         return fail(s, FFM_ERROR, "%s", fp_message(s->prop));
     return FFM_OK;

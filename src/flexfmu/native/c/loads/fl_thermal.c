@@ -2,7 +2,7 @@
  * par: kappa0 [1/m], eclipse (1/0), shadow radius [m], e1[3] (member axis in B), count, then per own
  * bending coordinate (index k, d_k[3], g_k [N m]), then the lag tau [s] (0: quasi-static).  inputs: the Sun
  * direction in N.  With a lag the row has 3 states, the curvature kappa_vec in B: d kappa / dt =
- * (kappa_qs - kappa) / tau (H4), and (H3) uses kappa. */
+ * (kappa_qs - kappa) / tau (H4), and (H3) uses kappa.  A deploying row (dep >= 0): g_k / l(t). */
 #include <math.h>
 
 #include "fl_loads.h"
@@ -42,10 +42,13 @@ void fl_thermal_apply(const fl_ctx *c, const fl_env *env, const fl_row *r, const
         }
     }
     if (kap[0] == 0.0 && kap[1] == 0.0 && kap[2] == 0.0) return;
+    /* (H3) over the current length of a deploying member: g_k is int EI f'' dxi, divided by l(t) */
+    const double il = r->dep >= 0 ? 1.0 / c->lens[r->dep] : 1.0;
     for (int i = 0; i < count; i++) {
         const double *row = par + 7 + 5 * i;
         const int k = (int)row[0];
         if (k < 0 || k >= c->n) continue;
-        acc->Qneg[k] -= (kap[0] * row[1] + kap[1] * row[2] + kap[2] * row[3]) * row[4];
+        const double g = r->dep >= 0 ? row[4] * il : row[4];
+        acc->Qneg[k] -= (kap[0] * row[1] + kap[1] * row[2] + kap[2] * row[3]) * g;
     }
 }

@@ -13,5 +13,7 @@ void fl_thruster_apply(const fl_ctx *c, const fl_env *env, const fl_row *r, cons
         for (int j = 0; j < 3; j++)
             dv[j] = (c->C_BN[j] * F[0] + c->C_BN[3 + j] * F[1] + c->C_BN[6 + j] * F[2]) / c->M;
     }
-    fl_facet_force(c, f, F, acc);
+    double rho[3];
+    fl_facet_position(c, r, f, rho);
+    fl_facet_force(c, f, rho, F, acc);
 }
