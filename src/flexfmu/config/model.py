@@ -23,6 +23,7 @@ import numpy as np
 from ..orbit import FREE_RADIUS, MU_EARTH, R_EARTH, FreeFlight, KeplerOrbit
 from . import members as member_kinds
 from ..problems import Collector, ConfigError
+from .schema import is_real
 
 CENTRAL = "Bc"
 MEMBER_TYPES = member_kinds.names()          # the built-in kinds; member_kinds.register adds others
@@ -42,10 +43,8 @@ MAX_ROTATION = 0.1
 
 
 def _finite(x) -> bool:
-    try:
-        return math.isfinite(float(x))
-    except (TypeError, ValueError):
-        return False
+    """A finite real number (config.schema.is_real: not a string, not a bool)."""
+    return is_real(x, finite=True)
 
 
 def _vec3(c: Collector, key: str, v) -> bool:
